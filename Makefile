@@ -1,0 +1,38 @@
+# Entry points. Every target sets up what it needs (scripts/setup_env.sh).
+PY   := .venv/bin/python
+PY45 := .venv-bpy45/bin/python
+ARGS ?=
+
+.PHONY: venv generate check package test test-exhaustive render update-references bench clean
+
+venv:
+	@bash scripts/setup_env.sh
+
+generate: venv
+	$(PY) -m generator
+
+check: venv
+	$(PY) -m generator --check
+
+package: venv
+	$(PY) scripts/build_extension.py
+
+test: venv check package
+	$(PY) -m pytest tests
+	$(PY45) -m pytest tests -m bpy45
+
+test-exhaustive: venv
+	CELLULAR_EXHAUSTIVE=1 $(PY) -m pytest tests -m exhaustive
+
+render: venv
+	$(PY) renders/render.py $(ARGS)
+
+update-references: venv
+	CELLULAR_UPDATE_REFERENCES=1 $(PY) -m pytest tests/test_render_references.py
+	CELLULAR_UPDATE_REFERENCES=1 $(PY45) -m pytest tests/test_render_references.py -m bpy45
+
+bench: venv
+	$(PY) renders/benchmark.py $(if $(QUICK),--quick,) $(ARGS)
+
+clean:
+	rm -rf dist build renders/out tests/out
