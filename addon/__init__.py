@@ -1,0 +1,31 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Cellular Noise: a Voronoi-like shader node for Cycles OSL (JCGT 2019, fast and adaptive).
+
+Public API (works without the add-on being registered, e.g. from render scripts)::
+
+    import addon   # or bl_ext.user_default.cellular_noise.addon when installed
+    node = addon.new_node(material.node_tree, dimensions='3D', feature='F1',
+                          distance='EUCLIDEAN', grid='UNIFORM')
+    addon.get_settings(node)            # {'dimensions': '3D', 'feature': 'F1', ...}
+    addon.set_settings(node, feature='F2_F1', distance='MINKOWSKI')
+    node.inputs['Scale'].default_value = 8.0   # value inputs are plain sockets
+
+The node is a plain node group holding an OSL Script node, so .blend files render
+without the add-on (Cycles, Open Shading Language on, CPU or OptiX).
+"""
+from .node_group import (  # noqa: F401  (the public API)
+    ShaderCompileError,
+    get_settings,
+    is_cellular_node,
+    new_node,
+    set_settings,
+)
+from .settings import MENU_SETTINGS  # noqa: F401
+
+
+def register():
+    pass
+
+
+def unregister():
+    pass

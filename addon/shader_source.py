@@ -1,0 +1,52 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Where the shipped OSL shader and the add-on version come from.
+
+Both layouts keep ``osl/`` and ``blender_manifest.toml`` next to ``addon/``: the
+repository and the built extension zip (see the manifest's [build] paths).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import tomllib
+from functools import lru_cache
+from pathlib import Path
+
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+MANIFEST_PATH = PACKAGE_ROOT / "blender_manifest.toml"
+# CELLULAR_NOISE_OSL points at another shader file: for shader development and tests.
+SHADER_ENV = "CELLULAR_NOISE_OSL"
+PRAGMA_ONCE = re.compile(r"^\s*#\s*pragma\s+once\b", re.MULTILINE)
+
+
+def shader_path() -> Path:
+    return Path(os.environ.get(SHADER_ENV) or PACKAGE_ROOT / "osl" / "cellular_noise.osl")
+
+
+def shader_text() -> str:
+    """The shipped OSL source, read fresh each time (the generator may rewrite it)."""
+    path = shader_path()
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise FileNotFoundError(f"Cellular Noise: cannot read the shader {path}: {error}") from error
+
+
+def text_hash(text: str) -> str:
+    """Hash of a shader text that ignores trailing whitespace (Text datablocks add newlines)."""
+    return hashlib.sha1(text.rstrip().encode("utf-8")).hexdigest()
+
+
+@lru_cache(maxsize=1)
+def addon_version() -> tuple[int, ...]:
+    with MANIFEST_PATH.open("rb") as manifest:
+        return parse_version(tomllib.load(manifest)["version"])
+
+
+def parse_version(text: str) -> tuple[int, ...]:
+    return tuple(int(part) for part in re.findall(r"\d+", str(text))[:3]) or (0,)
+
+
+def version_string(version: tuple[int, ...]) -> str:
+    return ".".join(str(part) for part in version)
