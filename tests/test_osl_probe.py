@@ -1,0 +1,98 @@
+"""The probe reads back exactly what the Script node saw and returned.
+
+A test shader with the cellular_noise interface copies its inputs to its outputs, so the
+expected read-back is known independently of any noise code.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cycles_probe import probe, settings_of
+
+ECHO_OSL = """
+shader cellular_noise(point Vector = P, float W = 0.0, float Scale = 5.0,
+    float Randomness = 1.0, float Exponent = 0.5, int Seed = 0, int Dimensions = 3,
+    int Feature = 0, int Metric = 0, int Grid = 0, int MaxDepth = 2,
+    float SplitProbability = 0.5, vector DensityGradient = vector(0.0),
+    float DensityOffset = 1.0, int Hash = 0, int Traversal = 0,
+    output float Distance = 0.0, output color Color = color(0.0),
+    output point Position = point(0.0), output float OutW = 0.0, output float Random = 0.0)
+{
+    Distance = Scale;
+    Color = color(Vector[0], Vector[1], Vector[2]);
+    Position = point(Randomness, Exponent, SplitProbability) + DensityGradient * 1000.0;
+    OutW = W * DensityOffset;
+    Random = Seed + 16 * (Metric + 4 * (Grid + 2 * (MaxDepth + 8 * (Hash + 2 * Traversal))));
+}
+"""
+
+COMBOS = [
+    {},
+    {"Scale": -3.25, "Randomness": 0.125, "Exponent": 7.5, "Seed": 12345, "Metric": 3,
+     "Grid": 1, "MaxDepth": 4, "Hash": 1, "Traversal": 1, "Dimensions": 4, "Feature": 4,
+     "SplitProbability": 0.3, "DensityGradient": (0.5, -0.25, 2.0), "DensityOffset": -2.0},
+    {"Dimensions": -1, "Feature": 99, "Scale": 0.0},
+]
+# Exact float32 values, including signed zero, tiny, huge and non-dyadic ones.
+QUERIES = np.array([[-1.5, 2.25, -0.0, -7.0], [1e7, -1e7, 3e-30, 0.1],
+                    [np.nextafter(np.float32(1), np.float32(2)), 1 / 3, -2 / 3, 1e-38],
+                    [123456.789, -0.3, 0.7, 5.0]], dtype=np.float32)
+
+
+def echo_path(tmp_path):
+    path = tmp_path / "echo.osl"
+    path.write_text(ECHO_OSL)
+    return path
+
+
+def expected_outputs(settings: dict, queries: np.ndarray) -> dict:
+    s = {k: np.float32(v) for k, v in settings.items()}
+    code = s["Seed"] + 16 * (s["Metric"] + 4 * (s["Grid"] + 2 * (s["MaxDepth"] + 8 * (
+        s["Hash"] + 2 * s["Traversal"]))))
+    position = (np.array([s["Randomness"], s["Exponent"], s["SplitProbability"]], np.float32)
+                + s["DensityGradient"] * np.float32(1000.0))
+    n = len(queries)
+    return {"Vector": queries[:, :3], "W": queries[:, 3],
+            "Distance": np.full(n, s["Scale"]), "Color": queries[:, :3],
+            "Position": np.tile(position, (n, 1)), "OutW": queries[:, 3] * s["DensityOffset"],
+            "Random": np.full(n, code, np.float32),
+            "Dimensions": np.full(n, s["Dimensions"]), "Feature": np.full(n, s["Feature"])}
+
+
+def assert_exact(values: dict, expected: dict, label: str) -> None:
+    for name, want in expected.items():
+        got = values[name]
+        same = np.array_equal(np.asarray(got, np.float32).view(np.int32),
+                              np.asarray(want, np.float32).view(np.int32))
+        assert same or np.array_equal(got, want), f"{label} {name}: read {got}, expected {want}"
+
+
+@pytest.mark.bpy45
+@pytest.mark.parametrize("constant_settings", [False, True])
+def test_probe_reads_back_inputs_and_outputs_exactly(tmp_path, constant_settings):
+    result = probe(COMBOS, QUERIES, shader_path=echo_path(tmp_path),
+                   constant_settings=constant_settings)
+    for combo, values in zip(COMBOS, result.values):
+        assert_exact(values, expected_outputs(settings_of(combo), QUERIES), str(combo))
+
+
+@pytest.mark.bpy45
+def test_probe_reports_non_finite_values(tmp_path):
+    """Inf and NaN made with math nodes reach the node and are read back as such."""
+    poison = {"x": "nan", "y": "inf", "w": "-inf"}
+    result = probe([{"poison": poison}], QUERIES[:2], shader_path=echo_path(tmp_path))
+    values = result.values[0]
+    assert np.isnan(values["Vector"][:, 0]).all() and np.isnan(values["Color"][:, 0]).all()
+    assert (values["Vector"][:, 1] == np.inf).all() and (values["W"] == -np.inf).all()
+    assert np.array_equal(values["Vector"][:, 2], QUERIES[:2, 2])
+
+
+def test_probe_distinguishes_per_query_positions(tmp_path):
+    """Many queries per tile, several tiles: each pixel reads its own query."""
+    rng = np.random.default_rng(7)
+    queries = rng.normal(size=(500, 4)).astype(np.float32)
+    result = probe([{}, {"Seed": 1}, {"Seed": 2}], queries, shader_path=echo_path(tmp_path))
+    for values in result.values:
+        assert np.array_equal(values["Vector"], queries[:, :3])
+        assert np.array_equal(values["W"], queries[:, 3])
