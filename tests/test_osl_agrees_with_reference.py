@@ -1,0 +1,131 @@
+"""The OSL shader, rendered by Cycles, agrees with generator.reference (issue 3, item 3).
+
+Every combination dimension x feature x metric x grid x traversal (240), plus the MCG
+hash on a subset, is rendered in ONE image (see cycles_probe) at a few hundred random
+queries; the exhaustive run renders >= 10,000 queries per combination. The reference is
+evaluated at the Vector and W read back from the render, so float rounding of the query
+positions cannot cause a disagreement.
+"""
+from __future__ import annotations
+
+import itertools
+import os
+
+import numpy as np
+import pytest
+
+from cycles_probe import compare, probe, settings_of
+
+pytest.importorskip("generator.reference", reason="generator/reference.py has not landed yet")
+
+SAMPLE_QUERIES = 300
+EXHAUSTIVE_QUERIES = 10_000
+EXHAUSTIVE_BATCH = 24          # combinations per render in the exhaustive run
+# Queries whose chosen point differs from the reference's but is equally close (see
+# cycles_probe.tie_queries) are accepted, up to this fraction of all queries.
+MAX_TIE_FRACTION = 1e-3
+
+
+def combinations(traversals=(0, 1)) -> list:
+    """Every dimension x feature x metric x grid x traversal, then MCG on a subset."""
+    combos = []
+    for i, (dim, feature, metric, grid, traversal) in enumerate(itertools.product(
+            (2, 3, 4), range(5), range(4), (0, 1), traversals)):
+        combos.append({"Dimensions": dim, "Feature": feature, "Metric": metric,
+                       "Grid": grid, "Traversal": traversal, "Seed": i % 7,
+                       "Exponent": (0.5, 1.5, 3.0)[i % 3]})
+    for dim, feature, grid in itertools.product((2, 3, 4), range(5), (0, 1)):
+        combos.append({"Dimensions": dim, "Feature": feature, "Metric": (dim + feature) % 4,
+                       "Grid": grid, "Hash": 1, "Seed": 3})
+    return combos
+
+
+def random_queries(n: int, seed: int = 0) -> np.ndarray:
+    """Vector in [-2, 2]^3 (10 cells across at Scale 5) and W in [-2, 2]."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-2.0, 2.0, size=(n, 4)).astype(np.float32)
+
+
+def assert_all_agree(result, against=None) -> None:
+    """Each combination agrees with the reference (or with ``against``'s values)."""
+    failures, ties, total = [], 0, 0
+    for i, (combo, values) in enumerate(zip(result.combinations, result.values)):
+        ref = None if against is None else against.values[i]
+        comparison = compare(values, settings_of(combo), ref)
+        ties += int(comparison.ties.sum())
+        total += len(comparison.ties)
+        if comparison.failing.any():
+            counts = {k: int(m.sum()) for k, m in comparison.bad.items() if m.any()}
+            failures.append(f"{combo}: {counts} of {len(comparison.ties)}\n"
+                            + comparison.example(2))
+    assert not failures, (f"{len(failures)} of {len(result.combinations)} combinations "
+                          "disagree:\n" + "\n".join(failures[:10]))
+    assert ties <= MAX_TIE_FRACTION * total, f"{ties} of {total} queries are ties"
+
+
+@pytest.fixture(scope="module")
+def sample():
+    return probe(combinations(), random_queries(SAMPLE_QUERIES))
+
+
+@pytest.mark.slow
+def test_every_combination_agrees_with_reference(sample):
+    print(f"probe: {len(sample.combinations)} combinations x {SAMPLE_QUERIES} queries in "
+          f"{sample.seconds:.1f} s (render {sample.render_seconds:.1f} s)")
+    assert_all_agree(sample)
+
+
+@pytest.mark.slow
+def test_both_traversals_give_the_same_results(sample):
+    by_settings = {}
+    for combo, values in zip(sample.combinations, sample.values):
+        key = tuple(sorted((k, v) for k, v in combo.items() if k != "Traversal"))
+        by_settings.setdefault(key, []).append(values)
+    failures, pairs = [], 0
+    for key, runs in by_settings.items():
+        if len(runs) != 2:
+            continue
+        pairs += 1
+        comparison = compare(runs[1], dict(key), ref=runs[0])
+        if comparison.failing.any():
+            failures.append(comparison.example(1))
+    assert pairs == 120
+    assert not failures, "Worley's traversal differs from the optimal one:\n" + "\n".join(failures)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("change", [{"Seed": 1}, {"Feature": 1}, {"Metric": 2},
+                                    {"Randomness": 0.999}])
+def test_the_comparison_detects_other_settings(sample, change):
+    """Compare renders with the reference of slightly different settings: must fail."""
+    checked = 0
+    for combo, values in zip(sample.combinations, sample.values):
+        if combo["Dimensions"] != 3 or combo.get("Feature", 0) != 0 or combo.get("Metric") != 0:
+            continue
+        other = {**settings_of(combo), **change}
+        comparison = compare(values, other)
+        assert comparison.failing.mean() > 0.5, (
+            f"rendered {combo} but compared with {change}: only "
+            f"{int(comparison.failing.sum())} queries reported different")
+        checked += 1
+    assert checked > 0
+
+
+@pytest.mark.bpy45
+@pytest.mark.slow
+def test_constant_settings_agree_with_reference():
+    """Settings typed into the node (constant-folded, as a user has them) agree too."""
+    combos = [c for c in combinations() if c["Metric"] == c["Feature"] % 4
+              and c.get("Traversal", 0) == 0][:12]
+    assert_all_agree(probe(combos, random_queries(100, seed=1), constant_settings=True))
+
+
+@pytest.mark.exhaustive
+@pytest.mark.skipif(os.environ.get("CELLULAR_EXHAUSTIVE") != "1",
+                    reason="set CELLULAR_EXHAUSTIVE=1 (make test-exhaustive)")
+@pytest.mark.parametrize("batch", range(0, len(combinations()), EXHAUSTIVE_BATCH))
+def test_exhaustive_agreement(batch):
+    combos = combinations()[batch:batch + EXHAUSTIVE_BATCH]
+    result = probe(combos, random_queries(EXHAUSTIVE_QUERIES, seed=100 + batch))
+    print(f"{len(combos)} combinations x {EXHAUSTIVE_QUERIES} in {result.seconds:.1f} s")
+    assert_all_agree(result)
