@@ -23,9 +23,24 @@ from .node_group import (  # noqa: F401  (the public API)
 from .settings import MENU_SETTINGS  # noqa: F401
 
 
+
 def register():
-    pass
+    import bpy
+    from . import handlers, ui
+    for cls in ui.CLASSES:
+        bpy.utils.register_class(cls)
+    ui.register_dropdowns()
+    bpy.types.NODE_MT_category_shader_texture.append(ui.draw_add_menu_entry)
+    bpy.types.NODE_HT_header.append(ui.draw_header_warning)
+    handlers.register_handlers()
 
 
 def unregister():
-    pass
+    import bpy
+    from . import handlers, ui
+    handlers.unregister_handlers()
+    bpy.types.NODE_HT_header.remove(ui.draw_header_warning)
+    bpy.types.NODE_MT_category_shader_texture.remove(ui.draw_add_menu_entry)
+    ui.unregister_dropdowns()
+    for cls in reversed(ui.CLASSES):
+        bpy.utils.unregister_class(cls)

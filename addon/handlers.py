@@ -1,0 +1,90 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Application handlers: upgrade files on load, explain black renders, hide unused sockets."""
+from __future__ import annotations
+
+import sys
+
+import bpy
+from bpy.app.handlers import persistent
+
+from . import diagnostics, node_group, shader_source
+
+LOG_PREFIX = "Cellular Noise:"
+
+
+def log(message: str):
+    print(f"{LOG_PREFIX} {message}", file=sys.stderr, flush=True)
+
+
+def upgrade_file() -> list[str]:
+    """Bring every Cellular Noise group of the open file up to the installed add-on.
+
+    Older groups get the shipped shader (settings and links kept); a missing Text is
+    restored; groups made by a newer add-on are left alone. Returns what was done.
+    """
+    done = []
+    installed = shader_source.addon_version()
+    for tree in [t for t in bpy.data.node_groups if node_group.is_cellular_tree(t)]:
+        made_by = node_group.tree_version(tree)
+        script = node_group.script_node(tree)
+        if made_by > installed:
+            done.append(f"'{tree.name}' was made by the newer Cellular Noise "
+                        f"{shader_source.version_string(made_by)}; left unchanged")
+            continue
+        if made_by == installed and script is not None and script.script is not None:
+            continue
+        why = "shader text was missing" if made_by == installed else \
+            f"upgraded from {shader_source.version_string(made_by)}"
+        ok, message = node_group.refresh_tree(tree)
+        done.append(f"'{tree.name}': {why}" + ("" if ok else f"; the shader failed to compile: {message}"))
+    for node in node_group.iter_cellular_nodes():
+        node_group.sync_visibility(node)
+    return done
+
+
+@persistent
+def on_load_post(*_args):
+    for message in upgrade_file():
+        log(message)
+
+
+@persistent
+def on_render_pre(scene, *_args):
+    """A render that cannot run the node says so in the log instead of going silently black."""
+    if not diagnostics.scene_uses_cellular_noise(scene):
+        return
+    for _level, message in diagnostics.scene_problems(scene):
+        log(f"scene '{scene.name}': {message}. Fix: Render Properties, or the "
+            "'Use Cycles OSL' button in the shader editor's sidebar (Node tab)")
+
+
+@persistent
+def on_depsgraph_update_post(_scene, depsgraph):
+    """Keep hidden sockets in step with the dropdowns after any edit in the UI."""
+    trees = set()
+    for update in depsgraph.updates:
+        datablock = update.id
+        tree = getattr(datablock, "node_tree", None) if not isinstance(datablock, bpy.types.NodeTree) else datablock
+        if isinstance(tree, bpy.types.ShaderNodeTree):
+            trees.add(tree.original if hasattr(tree, "original") else tree)
+    for node in node_group.iter_cellular_nodes(trees):
+        node_group.sync_visibility(node)
+
+
+HANDLERS = (
+    (bpy.app.handlers.load_post, on_load_post),
+    (bpy.app.handlers.render_pre, on_render_pre),
+    (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update_post),
+)
+
+
+def register_handlers():
+    for handler_list, function in HANDLERS:
+        if function not in handler_list:
+            handler_list.append(function)
+
+
+def unregister_handlers():
+    for handler_list, function in HANDLERS:
+        while function in handler_list:
+            handler_list.remove(function)

@@ -1,0 +1,235 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""What the artist touches: Add > Texture entry, sidebar panel, header warning, operators."""
+from __future__ import annotations
+
+import bpy
+from bpy.props import EnumProperty
+
+from . import diagnostics, node_group
+from .settings import MENU_SETTINGS
+
+ICONS = {"ERROR": "ERROR", "WARNING": "ERROR", "INFO": "INFO"}
+
+
+def _edit_tree(context):
+    space = context.space_data
+    if space is None or space.type != "NODE_EDITOR" or space.tree_type != "ShaderNodeTree":
+        return None
+    return space.edit_tree
+
+
+def _active_cellular_node(context):
+    tree = _edit_tree(context)
+    node = tree.nodes.active if tree is not None else None
+    return node if node_group.is_cellular_node(node) else None
+
+
+def _tree_uses_node(tree) -> bool:
+    return tree is not None and any(True for _ in node_group.iter_cellular_nodes([tree]))
+
+
+class CELLULAR_NOISE_OT_add_node(bpy.types.Operator):
+    """Add a Cellular Noise texture node (fast, adaptive Voronoi in Cycles OSL)"""
+    bl_idname = "node.cellular_noise_add"
+    bl_label = "Cellular Noise"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _edit_tree(context) is not None
+
+    def execute(self, context):
+        tree = _edit_tree(context)
+        for node in tree.nodes:
+            node.select = False
+        try:
+            node = node_group.new_node(tree)
+        except node_group.ShaderCompileError as error:
+            self.report({"ERROR"}, error.message)
+            node = error.node
+        except (FileNotFoundError, ValueError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        node.location = context.space_data.cursor_location
+        node.select = True
+        tree.nodes.active = node
+        for level, message in diagnostics.scene_problems(context.scene, context):
+            self.report({"WARNING"}, message)
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        result = self.execute(context)
+        if "FINISHED" in result:
+            bpy.ops.node.translate_attach_remove_on_cancel("INVOKE_DEFAULT")
+        return result
+
+
+class CELLULAR_NOISE_OT_enable_osl(bpy.types.Operator):
+    """Switch this scene to Cycles with Open Shading Language on the CPU, which runs Cellular Noise"""
+    bl_idname = "scene.cellular_noise_enable_osl"
+    bl_label = "Use Cycles OSL"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        changes = diagnostics.fix_scene(context.scene, context)
+        self.report({"INFO"}, "Cellular Noise: " + (", ".join(changes) if changes else "the scene already runs OSL"))
+        return {"FINISHED"}
+
+
+GROUP_PROPERTY = bpy.props.StringProperty(
+    name="Node Group", description="Cellular Noise node group to act on (empty: the active node's)")
+
+
+def _target_tree(operator, context):
+    if operator.group:
+        tree = bpy.data.node_groups.get(operator.group)
+        if not node_group.is_cellular_tree(tree):
+            operator.report({"ERROR"}, f"'{operator.group}' is not a Cellular Noise node group")
+            return None
+        return tree
+    node = _active_cellular_node(context)
+    if node is None:
+        operator.report({"ERROR"}, "Select a Cellular Noise node first")
+    return node.node_tree if node is not None else None
+
+
+def _report_compile(operator, ok, message, done):
+    if ok:
+        operator.report({"INFO"}, done)
+        return {"FINISHED"}
+    operator.report({"ERROR"}, f"Cellular Noise shader failed to compile: {message}")
+    return {"CANCELLED"}
+
+
+class CELLULAR_NOISE_OT_restore_shader(bpy.types.Operator):
+    """Replace the embedded shader text with the installed add-on's shader (undoes edits, restores a deleted text)"""
+    bl_idname = "node.cellular_noise_restore_shader"
+    bl_label = "Restore Shader"
+    bl_options = {"REGISTER", "UNDO"}
+
+    group: GROUP_PROPERTY
+
+    def execute(self, context):
+        tree = _target_tree(self, context)
+        if tree is None:
+            return {"CANCELLED"}
+        if node_group.tree_version(tree) > node_group.shader_source.addon_version():
+            self.report({"ERROR"}, "This node was made by a newer Cellular Noise; update the extension instead")
+            return {"CANCELLED"}
+        try:
+            ok, message = node_group.refresh_tree(tree)
+        except FileNotFoundError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        return _report_compile(self, ok, message, "Cellular Noise shader restored")
+
+
+class CELLULAR_NOISE_OT_recompile(bpy.types.Operator):
+    """Compile the embedded shader text as it is now (after editing it) and re-link the node"""
+    bl_idname = "node.cellular_noise_recompile"
+    bl_label = "Recompile"
+    bl_options = {"REGISTER", "UNDO"}
+
+    group: GROUP_PROPERTY
+
+    def execute(self, context):
+        tree = _target_tree(self, context)
+        if tree is None:
+            return {"CANCELLED"}
+        ok, message = node_group.recompile_tree(tree)
+        return _report_compile(self, ok, message, "Cellular Noise shader compiled")
+
+
+def _draw_problems(layout, problems):
+    for level, message in problems:
+        row = layout.row()
+        row.alert = level == "ERROR"
+        row.label(text=message, icon=ICONS[level])
+
+
+class CELLULAR_NOISE_PT_node(bpy.types.Panel):
+    """Settings and health of the active Cellular Noise node (sidebar, Node tab)"""
+    bl_idname = "NODE_PT_cellular_noise"
+    bl_label = "Cellular Noise"
+    bl_space_type = "NODE_EDITOR"
+    bl_region_type = "UI"
+    bl_category = "Node"
+
+    @classmethod
+    def poll(cls, context):
+        return _tree_uses_node(_edit_tree(context))
+
+    def draw(self, context):
+        layout = self.layout
+        scene_problems = diagnostics.scene_problems(context.scene, context)
+        if scene_problems:
+            box = layout.box()
+            _draw_problems(box, scene_problems)
+            box.operator(CELLULAR_NOISE_OT_enable_osl.bl_idname, icon="SHADING_RENDERED")
+        node = _active_cellular_node(context)
+        if node is None:
+            layout.label(text="Select a Cellular Noise node to edit it")
+            return
+        column = layout.column()
+        for setting in MENU_SETTINGS:
+            column.prop(node, _prop_name(setting))
+        problems = diagnostics.node_problems(node)
+        if problems:
+            _draw_problems(layout.box(), problems)
+        row = layout.row(align=True)
+        row.operator(CELLULAR_NOISE_OT_recompile.bl_idname, icon="FILE_REFRESH")
+        row.operator(CELLULAR_NOISE_OT_restore_shader.bl_idname, icon="LOOP_BACK")
+
+
+def draw_header_warning(self, context):
+    """A red reminder in the shader editor's header while the scene cannot run the node."""
+    if not _tree_uses_node(_edit_tree(context)) or not diagnostics.scene_problems(context.scene, context):
+        return
+    row = self.layout.row()
+    row.alert = True
+    row.operator(CELLULAR_NOISE_OT_enable_osl.bl_idname, text="Cellular Noise needs Cycles OSL", icon="ERROR")
+
+
+def draw_add_menu_entry(self, context):
+    self.layout.operator(CELLULAR_NOISE_OT_add_node.bl_idname, text="Cellular Noise", icon="TEXTURE")
+
+
+# --- the sidebar dropdowns (the only dropdowns in 4.5, where groups have no Menu sockets)
+
+def _prop_name(setting) -> str:
+    return f"cellular_noise_{setting.keyword}"
+
+
+def _dropdown(setting):
+    items = [(c.identifier, c.label, c.description, c.value) for c in setting.choices]
+
+    def get(node):
+        if not node_group.is_cellular_node(node):
+            return setting.choice(setting.default).value
+        return setting.choice(node_group.get_settings(node)[setting.keyword]).value
+
+    def set_(node, value):
+        if node_group.is_cellular_node(node):
+            node_group.set_settings(node, **{setting.keyword: setting.by_value(value).identifier})
+
+    return EnumProperty(name=setting.socket, description=setting.description, items=items, get=get, set=set_)
+
+
+def register_dropdowns():
+    for setting in MENU_SETTINGS:
+        setattr(bpy.types.ShaderNodeGroup, _prop_name(setting), _dropdown(setting))
+
+
+def unregister_dropdowns():
+    for setting in MENU_SETTINGS:
+        if hasattr(bpy.types.ShaderNodeGroup, _prop_name(setting)):
+            delattr(bpy.types.ShaderNodeGroup, _prop_name(setting))
+
+
+CLASSES = (
+    CELLULAR_NOISE_OT_add_node,
+    CELLULAR_NOISE_OT_enable_osl,
+    CELLULAR_NOISE_OT_restore_shader,
+    CELLULAR_NOISE_OT_recompile,
+    CELLULAR_NOISE_PT_node,
+)
