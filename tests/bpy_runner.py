@@ -40,11 +40,13 @@ class BpyScriptError(RuntimeError):
 
 
 def run_bpy(code: str, *, python: str | None = None, timeout: float = 600,
-            env: dict | None = None, cwd: Path | None = None) -> list:
+            env: dict | None = None, cwd: Path | None = None,
+            capture_stderr: bool = True) -> list:
     """Run ``code`` (a bpy script body) and return the list of objects it reported.
 
     ``python`` defaults to this interpreter, so the pytest run under .venv-bpy45 uses
-    bpy 4.5 and the one under .venv uses bpy 5.3.
+    bpy 4.5 and the one under .venv uses bpy 5.3. ``capture_stderr=False`` lets the
+    script's stderr (progress of a long run) through to this process's stderr.
     """
     with tempfile.TemporaryDirectory(prefix="cellular-bpy-") as tmp:
         script = Path(tmp) / "script.py"
@@ -55,13 +57,14 @@ def run_bpy(code: str, *, python: str | None = None, timeout: float = 600,
         run_env.pop("PYTHONPATH", None)
         if env:
             run_env.update(env)
-        proc = subprocess.run([python or sys.executable, str(script)], capture_output=True,
+        proc = subprocess.run([python or sys.executable, str(script)], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE if capture_stderr else None,
                               text=True, timeout=timeout, env=run_env, cwd=cwd or tmp)
     results = [json.loads(line[len(RESULT_PREFIX):]) for line in proc.stdout.splitlines()
                if line.startswith(RESULT_PREFIX)]
     if proc.returncode != 0:
         raise BpyScriptError(f"bpy script exited with {proc.returncode}\n--- stdout\n"
-                             f"{proc.stdout[-4000:]}\n--- stderr\n{proc.stderr[-4000:]}")
+                             f"{proc.stdout[-4000:]}\n--- stderr\n{(proc.stderr or '(not captured)')[-4000:]}")
     return results
 
 

@@ -1,0 +1,91 @@
+"""The benchmark's configurations: plain data, no bpy.
+
+A configuration is a dict (it travels to the bpy worker as JSON):
+  name      unique row label
+  kind      'empty' | 'cellular' | 'blender' | 'materialx' | 'scene'
+  system    'osl' | 'svm' (Cycles' shading system of the scene it renders in)
+  dims, feature   dimension 2..4 and feature 0..3 = F1..F4 (None where it does not apply)
+  inputs    Script-node inputs for kind 'cellular' (socket name -> value)
+"""
+from __future__ import annotations
+
+FEATURES = ("F1", "F2", "F3", "F4")
+HASHES = {"PCG": 0, "MCG": 1}
+TRAVERSALS = {"optimal": 0, "worley": 1}
+DEPTHS = (1, 2, 3)
+# What each peer offers (see issue 6): Blender's Voronoi F1/F2 in 2D-4D, MaterialX's
+# mx_worleynoise2d/3d F1-F3 (float, vector2, vector3 outputs).
+BLENDER_FEATURES = (0, 1)
+MATERIALX_DIMS = (2, 3)
+MATERIALX_FEATURES = (0, 1, 2)
+
+
+def _empty(system: str) -> dict:
+    name = "empty" if system == "osl" else "empty (SVM)"
+    return dict(name=name, kind="empty", system=system, dims=None, feature=None)
+
+
+def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
+                  depth: int = 0) -> str:
+    grid = f" adaptive depth {depth}" if depth else ""
+    return f"Cellular {dims}D {FEATURES[feature]} {traversal}{grid} {hash_}"
+
+
+def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
+             depth: int = 0) -> dict:
+    inputs = {"Dimensions": dims, "Feature": feature, "Traversal": TRAVERSALS[traversal],
+              "Hash": HASHES[hash_], "Grid": 1 if depth else 0}
+    if depth:
+        inputs.update(MaxDepth=depth, SplitProbability=0.5)
+    return dict(name=cellular_name(dims, feature, traversal, hash_, depth), kind="cellular",
+                system="osl", dims=dims, feature=feature, traversal=traversal, hash=hash_,
+                depth=depth, inputs=inputs)
+
+
+def blender_name(dims: int, feature: int, system: str = "osl") -> str:
+    return f"Blender Voronoi {dims}D {FEATURES[feature]} ({system.upper()})"
+
+
+def blender(dims: int, feature: int, system: str) -> dict:
+    return dict(name=blender_name(dims, feature, system), kind="blender", system=system,
+                dims=dims, feature=feature)
+
+
+def materialx(dims: int, feature: int) -> dict:
+    return dict(name=f"MaterialX mx_worleynoise{dims}d {FEATURES[feature]}", kind="materialx",
+                system="osl", dims=dims, feature=feature)
+
+
+def noise_configs() -> list[dict]:
+    """Every configuration of the main table except the production scenes."""
+    dims_all, feats_all = (2, 3, 4), range(4)
+    out = [_empty("osl"), _empty("svm")]
+    for traversal in TRAVERSALS:
+        out += [cellular(d, f, traversal) for d in dims_all for f in feats_all]
+    out += [cellular(3, f, t, "MCG") for t in TRAVERSALS for f in feats_all]
+    out += [cellular(d, 0, "optimal", "MCG") for d in (2, 4)]
+    out += [cellular(3, 0, t, depth=k) for t in TRAVERSALS for k in DEPTHS]
+    out += [blender(d, f, s) for s in ("osl", "svm") for d in dims_all for f in BLENDER_FEATURES]
+    out += [materialx(d, f) for d in MATERIALX_DIMS for f in MATERIALX_FEATURES]
+    return out
+
+
+def empty_name(system: str) -> str:
+    return _empty(system)["name"]
+
+
+def worley_counterpart(cfg: dict) -> str | None:
+    """Name of the same Cellular configuration with Worley's order (the paper's baseline)."""
+    if cfg["kind"] != "cellular" or cfg["traversal"] != "optimal":
+        return None
+    return cellular_name(cfg["dims"], cfg["feature"], "worley", cfg["hash"], cfg["depth"])
+
+
+def blender_counterpart(cfg: dict) -> str | None:
+    """Name of Blender's Voronoi (OSL) with the same dimension and feature, if it has one."""
+    if cfg["kind"] not in ("cellular", "blender", "materialx") or cfg["feature"] not in BLENDER_FEATURES:
+        return None
+    return blender_name(cfg["dims"], cfg["feature"], "osl")
+
+SCENES_NOTE = ("Rock and flake scenes (paper Table 2): not benchmarked, renders/ has no "
+               "scene builder yet.")

@@ -1,0 +1,159 @@
+"""Builds the benchmark's materials and scenes in bpy (runs inside a bpy worker).
+
+Every configuration renders the same graph: N noise nodes, each fed Object coordinates
+plus its own offset (and its own W), summed and averaged into an Emission strength, on a
+2x2 plane under an orthographic camera. Only the noise node differs between
+configurations; the "empty" configuration replaces it by a Separate XYZ, so its time is
+everything but the noise.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import bpy
+
+from renders.bench.materialx import genosl_include_dir, worley_source
+
+REPO = Path(__file__).resolve().parents[2]
+SOURCES = {"cellular": REPO / "osl" / "cellular_noise.osl"}  # worker may point it elsewhere
+CELLULAR_SETTINGS = ("Dimensions", "Feature", "Traversal", "Hash", "Grid", "MaxDepth",
+                     "SplitProbability")
+MATERIALX_SETTINGS = ("Dimensions", "Feature")
+PLANE_SPACING = 10.0
+
+
+def _compile_script(node) -> None:
+    from cycles import osl as cycles_osl
+    errors = []
+    ok = cycles_osl.update_script_node(node, lambda kind, msg: errors.append(msg)
+                                       if "ERROR" in kind else None)
+    if not ok:
+        raise RuntimeError(f"OSL compile of {node.script.name} failed: {errors}")
+
+
+def script_group(name: str, source: str, settings: tuple[str, ...]):
+    """A node group around one INTERNAL Script node: inputs Vector, W and `settings`,
+    output Distance. Compiled once; every instance of the group shares the bytecode."""
+    group = bpy.data.node_groups.new(name, "ShaderNodeTree")
+    text = bpy.data.texts.new(name + ".osl")
+    text.from_string(source)
+    script = group.nodes.new("ShaderNodeScript")
+    script.mode = "INTERNAL"
+    script.script = text
+    _compile_script(script)
+    g_in, g_out = group.nodes.new("NodeGroupInput"), group.nodes.new("NodeGroupOutput")
+    for socket_name in ("Vector", "W") + settings:
+        socket = script.inputs[socket_name]
+        group.interface.new_socket(socket_name, in_out="INPUT", socket_type=socket.bl_idname)
+        group.links.new(g_in.outputs[socket_name], socket)
+    group.interface.new_socket("Distance", in_out="OUTPUT", socket_type="NodeSocketFloat")
+    group.links.new(script.outputs["Distance"], g_out.inputs["Distance"])
+    return group
+
+
+_GROUPS: dict[str, object] = {}
+
+
+def _group(kind: str):
+    if kind not in _GROUPS:
+        if kind == "cellular":
+            _GROUPS[kind] = script_group("bench_cellular", SOURCES["cellular"].read_text(),
+                                         CELLULAR_SETTINGS)
+        else:
+            _GROUPS[kind] = script_group("bench_materialx", worley_source(genosl_include_dir()),
+                                         MATERIALX_SETTINGS)
+    return _GROUPS[kind]
+
+
+def _group_node(nt, cfg: dict):
+    node = nt.nodes.new("ShaderNodeGroup")
+    node.node_tree = _group(cfg["kind"])
+    values = cfg.get("inputs") or {"Dimensions": cfg["dims"], "Feature": cfg["feature"]}
+    for name, value in values.items():
+        node.inputs[name].default_value = value
+    return node.inputs["Vector"], node.inputs["W"], node.outputs["Distance"]
+
+
+def _voronoi_node(nt, cfg: dict):
+    node = nt.nodes.new("ShaderNodeTexVoronoi")
+    node.voronoi_dimensions = f"{cfg['dims']}D"
+    node.feature = ("F1", "F2")[cfg["feature"]]
+    node.inputs["Scale"].default_value = 5.0
+    w = next((s for s in node.inputs if s.identifier == "W"), None)
+    return node.inputs["Vector"], w, node.outputs["Distance"]
+
+
+def _empty_node(nt, cfg: dict):
+    node = nt.nodes.new("ShaderNodeSeparateXYZ")
+    return node.inputs[0], None, node.outputs[0]
+
+
+NOISE_NODES = {"cellular": _group_node, "materialx": _group_node,
+               "blender": _voronoi_node, "empty": _empty_node}
+
+
+def _math(nt, operation: str, a, b):
+    node = nt.nodes.new("ShaderNodeMath")
+    node.operation = operation
+    for socket, value in zip(node.inputs, (a, b)):
+        if isinstance(value, float):
+            socket.default_value = value
+        else:
+            nt.links.new(value, socket)
+    return node.outputs[0]
+
+
+def noise_material(cfg: dict, n_nodes: int):
+    """The benchmark graph of `cfg` with `n_nodes` noise nodes summed."""
+    mat = bpy.data.materials.new(cfg["name"])
+    nt = mat.node_tree
+    nt.nodes.clear()
+    coords = nt.nodes.new("ShaderNodeTexCoord").outputs["Object"]
+    total = None
+    for k in range(n_nodes):
+        vec_in, w_in, dist_out = NOISE_NODES[cfg["kind"]](nt, cfg)
+        offset = nt.nodes.new("ShaderNodeVectorMath")
+        offset.inputs[1].default_value = (0.37 * k, 0.71 * k, 0.13 * k + 0.5)
+        nt.links.new(coords, offset.inputs[0])
+        nt.links.new(offset.outputs[0], vec_in)
+        if w_in is not None:
+            w_in.default_value = 0.29 * k + 0.2
+        total = dist_out if total is None else _math(nt, "ADD", total, dist_out)
+    emission = nt.nodes.new("ShaderNodeEmission")
+    nt.links.new(_math(nt, "MULTIPLY", total, 1.0 / n_nodes), emission.inputs["Strength"])
+    nt.links.new(emission.outputs[0], nt.nodes.new("ShaderNodeOutputMaterial").inputs[0])
+    return mat
+
+
+def plane(name: str, scene, material, x: float = 0.0):
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [], [(0, 1, 2, 3)])
+    mesh.materials.append(material)
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location.x = x
+    scene.collection.objects.link(obj)
+    return obj
+
+
+def bench_scene(name: str, system: str, resolution: int, samples: int, persistent: bool):
+    """An empty Cycles CPU scene with an orthographic camera framing one plane at x=0."""
+    scene = bpy.data.scenes.new(name)
+    scene.render.engine = "CYCLES"
+    cyc = scene.cycles
+    cyc.device, cyc.shading_system = "CPU", system == "osl"
+    cyc.samples, cyc.use_adaptive_sampling, cyc.use_denoising = samples, False, False
+    cyc.max_bounces = 0
+    scene.render.resolution_x = scene.render.resolution_y = resolution
+    scene.render.resolution_percentage = 100
+    scene.render.use_persistent_data = persistent
+    camera = bpy.data.objects.new(name + "_camera", bpy.data.cameras.new(name + "_camera"))
+    camera.data.type, camera.data.ortho_scale = "ORTHO", 2.0
+    camera.location.z = 5.0
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    return scene
+
+
+def prepare_script_compiler() -> None:
+    """Script nodes compile through the render engine of the context scene."""
+    bpy.context.scene.render.engine = "CYCLES"

@@ -1,0 +1,125 @@
+"""Statistics and tables of a benchmark run: plain Python, no bpy."""
+from __future__ import annotations
+
+import math
+import statistics
+
+from renders.bench import configs as C
+
+TARGETS = (  # (label, numerator row, denominator row, bound, 'max' net ratio or 'min' speedup)
+    ("3D F1 optimal / Worley order", C.cellular_name(3, 0), C.cellular_name(3, 0, "worley"), 0.80, "max"),
+    ("3D F2 optimal / Worley order (paper 0.86)", C.cellular_name(3, 1), C.cellular_name(3, 1, "worley"), 0.86, "max"),
+    ("3D F3 optimal / Worley order (paper 0.81)", C.cellular_name(3, 2), C.cellular_name(3, 2, "worley"), 0.81, "max"),
+    ("3D F4 optimal / Worley order (paper 0.79)", C.cellular_name(3, 3), C.cellular_name(3, 3, "worley"), 0.79, "max"),
+    ("3D F1 speed-up over Blender Voronoi (OSL)", C.blender_name(3, 0), C.cellular_name(3, 0), 2.0, "min"),
+    ("3D F2 speed-up over Blender Voronoi (OSL)", C.blender_name(3, 1), C.cellular_name(3, 1), 1.5, "min"),
+    ("4D F1 speed-up over Blender Voronoi (OSL)", C.blender_name(4, 0), C.cellular_name(4, 0), 2.0, "min"),
+)
+
+
+def rows(configs: list[dict], results: dict, queries: int) -> list[dict]:
+    """One row per configuration: medians, time net of the empty shader, ratios."""
+    medians = {c["name"]: statistics.median(results[c["name"]]["times"]) for c in configs}
+    out = []
+    for cfg in configs:
+        name = cfg["name"]
+        empty = medians.get(C.empty_name(cfg["system"]), 0.0)
+        net = medians[name] - empty
+        out.append(dict(cfg, median_s=medians[name], net_s=net,
+                        first_render_s=statistics.median(results[name]["first"]),
+                        ns_per_query=net / queries * 1e9, times_s=results[name]["times"]))
+    by_name = {r["name"]: r for r in out}
+    for row in out:
+        row["vs_worley"] = _ratio(row, by_name.get(C.worley_counterpart(row)))
+        row["vs_blender_osl"] = _ratio(row, by_name.get(C.blender_counterpart(row)))
+    return out
+
+
+def _ratio(row: dict, base: dict | None) -> float | None:
+    if base is None or row["kind"] == "empty" or base["net_s"] <= 0:
+        return None
+    return row["net_s"] / base["net_s"]
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    if value is None:
+        return ""
+    return f"{value:.{digits}f}" if math.isfinite(value) else "n/a"
+
+
+def markdown_table(header: list[str], body: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(cells) + " |" for cells in body]
+    return "\n".join(lines)
+
+
+def main_table(table_rows: list[dict]) -> str:
+    header = ["Configuration", "compile+JIT s (first render)", "shading s (median)",
+              "net s", "ns/query", "÷ Worley order", "÷ Blender Voronoi OSL"]
+    body = [[r["name"], _fmt(r["first_render_s"]), _fmt(r["median_s"], 3), _fmt(r["net_s"], 3),
+             _fmt(r["ns_per_query"], 1), _fmt(r["vs_worley"]), _fmt(r["vs_blender_osl"])]
+            for r in table_rows]
+    return markdown_table(header, body)
+
+
+def _grid_table(by_name: dict, title: str, row_keys: list, name_of, col_labels: list[str]) -> str:
+    """Net ns per query for each (row, column) name, with the ratio to the first column."""
+    body = []
+    for label, keys in row_keys:
+        cells, first = [label], None
+        for key in keys:
+            row = by_name.get(name_of(*key))
+            if row is None:
+                cells.append("")
+                continue
+            first = first if first is not None else row["ns_per_query"]
+            ratio = row["ns_per_query"] / first if first else float("nan")
+            cells.append(f"{_fmt(row['ns_per_query'], 1)} ({_fmt(ratio)}×)")
+        body.append(cells)
+    return f"{title}\n\n" + markdown_table(["", *col_labels], body)
+
+
+def scaling_tables(table_rows: list[dict]) -> str:
+    by_name = {r["name"]: r for r in table_rows}
+    parts = []
+    for traversal in C.TRAVERSALS:
+        parts.append(_grid_table(
+            by_name, f"Cellular Noise, {traversal} order, PCG: net ns per query against n "
+            "(ratio to F1 of the same d)",
+            [(f"{d}D", [(d, f, traversal) for f in range(4)]) for d in (2, 3, 4)],
+            C.cellular_name, list(C.FEATURES)))
+        parts.append(_grid_table(
+            by_name, f"Cellular Noise, {traversal} order, PCG: net ns per query against d "
+            "(ratio to 2D of the same n)",
+            [(C.FEATURES[f], [(d, f, traversal) for d in (2, 3, 4)]) for f in range(4)],
+            C.cellular_name, ["2D", "3D", "4D"]))
+    parts.append(_grid_table(
+        by_name, "Blender Voronoi (OSL): net ns per query against d (ratio to 2D)",
+        [(C.FEATURES[f], [(d, f) for d in (2, 3, 4)]) for f in C.BLENDER_FEATURES],
+        C.blender_name, ["2D", "3D", "4D"]))
+    parts.append(_grid_table(
+        by_name, "Adaptive grid, 3D F1, PCG: net ns per query against depth (ratio to uniform)",
+        [(t, [(3, 0, t, "PCG", k) for k in (0, *C.DEPTHS)]) for t in C.TRAVERSALS],
+        C.cellular_name, ["uniform", *(f"depth {k}" for k in C.DEPTHS)]))
+    return "\n\n".join(parts)
+
+
+def targets(table_rows: list[dict]) -> list[dict]:
+    by_name = {r["name"]: r for r in table_rows}
+    out = []
+    for label, num, den, bound, sense in TARGETS:
+        if num not in by_name or den not in by_name or by_name[den]["net_s"] <= 0:
+            continue
+        value = by_name[num]["net_s"] / by_name[den]["net_s"]
+        met = value <= bound if sense == "max" else value >= bound
+        out.append(dict(target=label, value=value, bound=bound, sense=sense, met=met))
+    return out
+
+
+def targets_text(checks: list[dict]) -> str:
+    lines = []
+    for t in checks:
+        rel = "≤" if t["sense"] == "max" else "≥"
+        lines.append(f"- {t['target']}: {t['value']:.2f} (target {rel} {t['bound']:.2f}) "
+                     f"{'met' if t['met'] else 'MISSED'}")
+    return "\n".join(lines)

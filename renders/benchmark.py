@@ -1,0 +1,142 @@
+"""`make bench`: Cellular Noise against Worley's order, Blender's Voronoi and MaterialX,
+side by side in one Cycles run (issue 6).
+
+    .venv/bin/python renders/benchmark.py [--quick] [--json] [--only TEXT] [--rounds N]
+
+Prints a markdown table (median shading time with persistent data after a warm-up,
+time net of the empty shader, ratios to Worley's order and to Blender's Voronoi, and
+compile + JIT of a first render), a scaling table, and the targets of issue 6. With
+--json, prints the same numbers as JSON instead. No number here is a pass/fail test.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(REPO), str(REPO / "tests")]
+
+from bpy_runner import run_bpy  # noqa: E402
+from renders.bench import configs as C  # noqa: E402
+from renders.bench import report  # noqa: E402
+
+WORKLOADS = {
+    "full": dict(resolution=512, samples=4, nodes=16, rounds=5, compile_rounds=1,
+                 compile_resolution=16),
+    "quick": dict(resolution=16, samples=1, nodes=2, rounds=1, compile_rounds=1,
+                  compile_resolution=8),
+}
+WORKER_CODE = """
+import json, os
+from renders.bench import worker
+report(worker.run(json.load(open(os.environ["CELLULAR_BENCH_SPEC"]))))
+"""
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="tiny workload: checks only that "
+                    "every configuration renders and the tables print")
+    ap.add_argument("--json", action="store_true", help="print JSON instead of markdown")
+    ap.add_argument("--only", action="append", default=[], metavar="TEXT",
+                    help="keep configurations whose name contains TEXT (repeatable); "
+                    "the empty shaders and the baselines of those kept always run")
+    for key in ("resolution", "samples", "nodes", "rounds", "compile_rounds"):
+        ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
+    ap.add_argument("--cellular-osl", type=Path, help="benchmark this Cellular Noise "
+                    "source instead of osl/cellular_noise.osl (for experiments)")
+    return ap.parse_args(argv)
+
+
+def select(configs: list[dict], only: list[str]) -> list[dict]:
+    """Configurations matching `only`, plus the empties and the baselines they need."""
+    if not only:
+        return configs
+    keep = {c["name"] for c in configs if any(t in c["name"] for t in only)}
+    for cfg in configs:
+        if cfg["name"] in keep:
+            keep |= {C.worley_counterpart(cfg), C.blender_counterpart(cfg),
+                     C.empty_name(cfg["system"])}
+    return [c for c in configs if c["name"] in keep]
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(l.split(":", 1)[1].strip() for l in f if l.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{cpu}, {os.cpu_count()} threads, {platform.system()} {platform.release()}"
+
+
+def run_worker(spec: dict) -> dict:
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+        json.dump(spec, f)
+    try:
+        return run_bpy(WORKER_CODE, timeout=7200, capture_stderr=False,
+                       env={"CELLULAR_BENCH_SPEC": f.name})[-1]
+    finally:
+        os.unlink(f.name)
+
+
+def run_all(spec: dict) -> dict:
+    """One worker process per shading system: rendering a scene of the other system in
+    the same process drops the persistent data, so everything would compile again."""
+    merged = {"results": {}}
+    for system in ("osl", "svm"):
+        part = [c for c in spec["configs"] if c["system"] == system]
+        if part:
+            out = run_worker(dict(spec, configs=part))
+            merged["results"].update(out["results"])
+            merged["blender"] = out["blender"]
+    return merged
+
+
+def workload(args) -> dict:
+    spec = dict(WORKLOADS["quick" if args.quick else "full"])
+    spec.update({k: getattr(args, k) for k in spec if getattr(args, k, None) is not None})
+    if args.cellular_osl:
+        spec["cellular_osl"] = str(args.cellular_osl.resolve())
+    return spec
+
+
+def describe(spec: dict, blender: str) -> str:
+    queries = spec["resolution"] ** 2 * spec["samples"] * spec["nodes"]
+    return (f"Blender {blender} (bpy), Cycles CPU, OSL; {machine()}. Workload: "
+            f"{spec['resolution']}×{spec['resolution']} orthographic plane, {spec['samples']} "
+            f"spp, {spec['nodes']} noise nodes summed = {queries / 1e6:.1f} M queries per "
+            f"render; persistent data, warm-up render, median of {spec['rounds']} interleaved "
+            f"rounds (SVM rows in a second process); net = minus the empty shader (same graph, no "
+            f"noise) of the same process; "
+            f"compile+JIT = a {spec['compile_resolution']}² first render without persistent data.")
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    spec = workload(args)
+    spec["configs"] = select(C.noise_configs(), args.only)
+    out = run_all(spec)
+    queries = spec["resolution"] ** 2 * spec["samples"] * spec["nodes"]
+    table_rows = report.rows(spec["configs"], out["results"], queries)
+    checks = report.targets(table_rows)
+    about = describe(spec, out["blender"])
+    if args.json:
+        print(json.dumps(dict(about=about, workload={k: v for k, v in spec.items()
+                                                     if k != "configs"},
+                              blender=out["blender"], machine=machine(), rows=table_rows,
+                              targets=checks), indent=1))
+        return 0
+    print(about + "\n\n" + report.main_table(table_rows) + "\n\n"
+          + report.scaling_tables(table_rows) + "\n\nTargets (issue 6), net times, same run:\n"
+          + report.targets_text(checks) + "\n\n" + C.SCENES_NOTE)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

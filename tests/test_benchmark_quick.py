@@ -1,0 +1,42 @@
+"""`make bench QUICK=1` runs every configuration and prints complete tables.
+
+A tiny workload: this checks that each configuration builds and renders and that the
+tables hold a finite number in each cell. It asserts no speed.
+"""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from renders.bench import configs as C
+
+REPO = Path(__file__).resolve().parent.parent
+NUMERIC_COLUMNS = slice(1, 5)  # compile+JIT, median, net, ns/query
+
+
+def _table_rows(markdown: str) -> dict[str, list[str]]:
+    """Rows of the first markdown table, by their first cell."""
+    lines = markdown.split("\n\n| Configuration |", 1)[1].split("\n\n", 1)[0].splitlines()
+    rows = {}
+    for line in lines[2:]:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        rows[cells[0]] = cells
+    return rows
+
+
+@pytest.mark.slow
+def test_quick_benchmark_renders_every_configuration():
+    proc = subprocess.run([sys.executable, str(REPO / "renders" / "benchmark.py"), "--quick"],
+                          capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    rows = _table_rows(proc.stdout)
+    for cfg in C.noise_configs():
+        assert cfg["name"] in rows, f"missing row {cfg['name']}"
+        values = [float(v) for v in rows[cfg["name"]][NUMERIC_COLUMNS]]
+        assert all(math.isfinite(v) for v in values), rows[cfg["name"]]
+    assert "net ns per query against n" in proc.stdout
+    assert "against depth" in proc.stdout
