@@ -21,20 +21,22 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(REPO), str(REPO / "tests")]
 
-from bpy_runner import run_bpy  # noqa: E402
+from bpy_runner import BpyScriptError, run_bpy  # noqa: E402
 from renders.bench import configs as C  # noqa: E402
 from renders.bench import report  # noqa: E402
 
 WORKLOADS = {
     "full": dict(resolution=512, samples=4, nodes=16, rounds=5, compile_rounds=1,
-                 compile_resolution=16),
+                 compile_resolution=16, scene_resolution=(480, 270),
+                 scene_samples={"rock": 4, "flake": 1}, scene_rounds=3, scene_renders=1),
     "quick": dict(resolution=16, samples=1, nodes=2, rounds=1, compile_rounds=1,
-                  compile_resolution=8),
+                  compile_resolution=8, scene_resolution=(16, 9),
+                  scene_samples={"rock": 1, "flake": 1}, scene_rounds=1, scene_renders=1),
 }
 WORKER_CODE = """
 import json, os
-from renders.bench import worker
-report(worker.run(json.load(open(os.environ["CELLULAR_BENCH_SPEC"]))))
+from renders.bench import {module}
+report({module}.run(json.load(open(os.environ["CELLULAR_BENCH_SPEC"]))))
 """
 
 
@@ -75,11 +77,11 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} threads, {platform.system()} {platform.release()}"
 
 
-def run_worker(spec: dict) -> dict:
+def run_worker(spec: dict, module: str = "worker") -> dict:
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
         json.dump(spec, f)
     try:
-        return run_bpy(WORKER_CODE, timeout=7200, capture_stderr=False,
+        return run_bpy(WORKER_CODE.format(module=module), timeout=7200, capture_stderr=False,
                        env={"CELLULAR_BENCH_SPEC": f.name})[-1]
     finally:
         os.unlink(f.name)
@@ -96,6 +98,27 @@ def run_all(spec: dict) -> dict:
             merged["results"].update(out["results"])
             merged["blender"] = out["blender"]
     return merged
+
+
+def run_scenes(spec: dict, scene_cfgs: list[dict]) -> tuple[dict, str]:
+    """Each scene variant in a fresh process per round (scenes.build empties the file),
+    the variants interleaved round by round. Returns results and a note for the table."""
+    results = {c["name"]: {"times": [], "first": []} for c in scene_cfgs}
+    try:
+        for r in range(spec["scene_rounds"]):
+            for cfg in scene_cfgs:
+                out = run_worker(dict(spec, **cfg, configs=[]), module="scene_worker")
+                results[cfg["name"]]["times"] += out["times"]
+                results[cfg["name"]]["first"].append(out["first"])
+                print(f"[bench] scene round {r + 1}: {cfg['name']}: {out['times']}",
+                      file=sys.stderr, flush=True)
+    except BpyScriptError as err:
+        return {}, "Rock and flake scenes: not benchmarked, their build failed: " + \
+            str(err).splitlines()[0]
+    w, h = spec["scene_resolution"]
+    return results, (f"{w}×{h}, samples {spec['scene_samples']}, whole render time (not net), "
+                     f"median of {spec['scene_rounds'] * spec['scene_renders']} renders with "
+                     "persistent data after a first render, each variant in its own process.")
 
 
 def workload(args) -> dict:
@@ -117,26 +140,37 @@ def describe(spec: dict, blender: str) -> str:
             f"compile+JIT = a {spec['compile_resolution']}² first render without persistent data.")
 
 
+def scenes_available() -> bool:
+    return (REPO / "renders" / "scenes.py").exists()
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     spec = workload(args)
-    spec["configs"] = select(C.noise_configs(), args.only)
+    chosen = select(C.noise_configs() + (C.scene_configs() if scenes_available() else []),
+                    args.only)
+    spec["configs"] = [c for c in chosen if c["kind"] != "scene"]
     out = run_all(spec)
+    scene_results, scene_note = run_scenes(spec, [c for c in chosen if c["kind"] == "scene"])
+    if not scenes_available():
+        scene_note = "Rock and flake scenes: not benchmarked, renders/scenes.py is missing."
     queries = spec["resolution"] ** 2 * spec["samples"] * spec["nodes"]
     table_rows = report.rows(spec["configs"], out["results"], queries)
+    scene_rows = report.scene_rows([c for c in chosen if c["kind"] == "scene"], scene_results)
     checks = report.targets(table_rows)
     about = describe(spec, out["blender"])
     if args.json:
         print(json.dumps(dict(about=about, workload={k: v for k, v in spec.items()
                                                      if k != "configs"},
                               blender=out["blender"], machine=machine(), rows=table_rows,
-                              targets=checks), indent=1))
+                              scenes=scene_rows, scenes_note=scene_note, targets=checks),
+                         indent=1))
         return 0
-    print(about + "\n\n" + report.main_table(table_rows) + "\n\n"
-          + report.scaling_tables(table_rows) + "\n\nTargets (issue 6), net times, same run:\n"
-          + report.targets_text(checks) + "\n\n" + C.SCENES_NOTE)
+    print("\n\n".join([about, report.main_table(table_rows), report.scaling_tables(table_rows),
+                       "Targets (issue 6), net times, same run:\n" + report.targets_text(checks),
+                       "Production scenes (paper Table 2 style): " + scene_note,
+                       report.scene_table(scene_rows) if scene_rows else ""]))
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -18,9 +18,9 @@ REPO = Path(__file__).resolve().parent.parent
 NUMERIC_COLUMNS = slice(1, 5)  # compile+JIT, median, net, ns/query
 
 
-def _table_rows(markdown: str) -> dict[str, list[str]]:
-    """Rows of the first markdown table, by their first cell."""
-    lines = markdown.split("\n\n| Configuration |", 1)[1].split("\n\n", 1)[0].splitlines()
+def _table_rows(markdown: str, first_header: str = "Configuration") -> dict[str, list[str]]:
+    """Rows of the markdown table whose first header cell is `first_header`."""
+    lines = markdown.split(f"\n\n| {first_header} |", 1)[1].split("\n\n", 1)[0].splitlines()
     rows = {}
     for line in lines[2:]:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -40,3 +40,8 @@ def test_quick_benchmark_renders_every_configuration():
         assert all(math.isfinite(v) for v in values), rows[cfg["name"]]
     assert "net ns per query against n" in proc.stdout
     assert "against depth" in proc.stdout
+    if (REPO / "renders" / "scenes.py").exists():
+        scene_rows = _table_rows(proc.stdout, "Scene configuration")
+        for cfg in C.scene_configs():
+            values = [float(v) for v in scene_rows[cfg["name"]][1:3]]
+            assert all(math.isfinite(v) for v in values), scene_rows[cfg["name"]]

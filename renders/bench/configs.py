@@ -70,12 +70,29 @@ def noise_configs() -> list[dict]:
     return out
 
 
+SCENE_VARIANTS = (("uniform", "worley"), ("uniform", "optimal"), ("adaptive", "optimal"))
+
+
+def scene_name(scene: str, variant: str, traversal: str, hash_: str = "PCG") -> str:
+    return f"{scene.capitalize()} scene, {variant} grid, {traversal} order, {hash_}"
+
+
+def scene_configs(scene_list=("rock", "flake")) -> list[dict]:
+    """Paper Table 2 style: uniform Worley, uniform optimal and adaptive, per scene."""
+    return [dict(name=scene_name(s, v, t), kind="scene", system="osl", scene=s, variant=v,
+                 traversal=t, hash="PCG", dims=3, feature=None)
+            for s in scene_list for v, t in SCENE_VARIANTS]
+
+
 def empty_name(system: str) -> str:
     return _empty(system)["name"]
 
 
 def worley_counterpart(cfg: dict) -> str | None:
     """Name of the same Cellular configuration with Worley's order (the paper's baseline)."""
+    if cfg["kind"] == "scene":
+        return None if cfg["traversal"] == "worley" else scene_name(
+            cfg["scene"], "uniform", "worley", cfg["hash"])
     if cfg["kind"] != "cellular" or cfg["traversal"] != "optimal":
         return None
     return cellular_name(cfg["dims"], cfg["feature"], "worley", cfg["hash"], cfg["depth"])
@@ -87,5 +104,3 @@ def blender_counterpart(cfg: dict) -> str | None:
         return None
     return blender_name(cfg["dims"], cfg["feature"], "osl")
 
-SCENES_NOTE = ("Rock and flake scenes (paper Table 2): not benchmarked, renders/ has no "
-               "scene builder yet.")

@@ -123,3 +123,24 @@ def targets_text(checks: list[dict]) -> str:
         lines.append(f"- {t['target']}: {t['value']:.2f} (target {rel} {t['bound']:.2f}) "
                      f"{'met' if t['met'] else 'MISSED'}")
     return "\n".join(lines)
+
+
+def scene_rows(scene_cfgs: list[dict], results: dict) -> list[dict]:
+    """Whole render times of the production scenes (not net: paper Table 2 style)."""
+    out = [dict(cfg, median_s=statistics.median(results[cfg["name"]]["times"]),
+                first_render_s=statistics.median(results[cfg["name"]]["first"]),
+                times_s=results[cfg["name"]]["times"])
+           for cfg in scene_cfgs if results.get(cfg["name"], {}).get("times")]
+    by_name = {r["name"]: r for r in out}
+    for row in out:
+        base = by_name.get(C.worley_counterpart(row))
+        row["vs_worley"] = row["median_s"] / base["median_s"] if base else None
+    return out
+
+
+def scene_table(table_rows: list[dict]) -> str:
+    header = ["Scene configuration", "first render s", "render s (median)",
+              "÷ uniform grid, Worley order"]
+    body = [[r["name"], _fmt(r["first_render_s"]), _fmt(r["median_s"], 3), _fmt(r["vs_worley"])]
+            for r in table_rows]
+    return markdown_table(header, body)

@@ -1,9 +1,9 @@
 """The bpy side of the benchmark: build every configuration, then time them.
 
 Shading time: one scene per shading system holds one plane per configuration, with
-persistent data on; the camera moves from plane to plane, so after one warm-up render of
-each plane nothing is compiled again and every configuration is timed in each round,
-interleaved. Compile + JIT: a second scene per system with persistent data off and a tiny
+persistent data on; the camera moves from plane to plane, so after one warm-up render
+(which compiles and JITs every material of the scene) nothing is compiled again, and
+every configuration is timed once in each round, interleaved. Compile + JIT: a second scene per system with persistent data off and a tiny
 resolution renders one plane whose material is switched per configuration; each of its
 renders optimizes and JITs that material's shader group again, which is what a user's
 first render (and every farm frame) pays.
@@ -82,9 +82,10 @@ def run(spec: dict) -> dict:
         materials[cfg["name"]] = graph.noise_material(cfg, spec["nodes"])
         timing[cfg["system"]].add(cfg["name"], materials[cfg["name"]])
     results = {c["name"]: {"times": [], "first": [], "warmup": None} for c in configs}
-    for cfg in configs:
-        results[cfg["name"]]["warmup"] = timing[cfg["system"]].render(cfg["name"])
-        _log(f"warm-up {cfg['name']}: {results[cfg['name']]['warmup']:.2f} s")
+    for system, scene in timing.items():  # compiles and JITs every material of the scene
+        first = next(c["name"] for c in configs if c["system"] == system)
+        results[first]["warmup"] = scene.render(first)
+        _log(f"warm-up render of the {system} scene: {results[first]['warmup']:.2f} s")
     for r in range(spec["rounds"]):
         for cfg in _rotated(configs, r):
             results[cfg["name"]]["times"].append(timing[cfg["system"]].render(cfg["name"]))
