@@ -35,7 +35,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bpy_runner import REPO, run_bpy  # noqa: E402
 
-SHADER_PATH = REPO / "osl" / "cellular_noise.osl"
+# CELLULAR_PROBE_SHADER=path probes another file (e.g. a deliberately corrupted copy).
+SHADER_PATH = Path(os.environ.get("CELLULAR_PROBE_SHADER", REPO / "osl" / "cellular_noise.osl"))
 
 # Script-node inputs fed by the probe, with their socket type ("int", "float", "vector").
 SETTINGS = {
@@ -94,6 +95,10 @@ class ProbeResult:
     values: list
     seconds: float          # wall time of the bpy subprocess
     render_seconds: float   # time of bpy.ops.render.render() alone
+
+    def __repr__(self):
+        return (f"ProbeResult({len(self.combinations)} combinations, {self.seconds:.1f} s, "
+                f"render {self.render_seconds:.1f} s)")
 
 
 def settings_of(combination: dict) -> dict:
@@ -490,6 +495,9 @@ class Comparison:
     values: dict
     reference: dict
 
+    def __repr__(self):
+        return f"Comparison({self.settings}, failing={int(self.failing.sum())})"
+
     @property
     def failing(self) -> np.ndarray:
         return np.any(list(self.bad.values()), axis=0)
@@ -518,3 +526,27 @@ def compare(values: dict, settings: dict, ref: dict | None = None) -> Comparison
     bad = {"Distance": differs(values["Distance"], ref["Distance"], DISTANCE_TOLERANCE, False)}
     bad.update({name: mask & ~ties for name, mask in exact.items()})
     return Comparison(settings, bad, ties, values, ref)
+
+
+def _reference_job(job):
+    return reference_outputs(*job)
+
+
+def compare_all(result: ProbeResult, workers: int | None = None) -> list:
+    """compare() for every combination of a probe result, the reference evaluated in
+    parallel processes, once per settings (the traversal does not change exact results)
+    and query set."""
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing
+    jobs, keys = {}, []
+    for combo, values in zip(result.combinations, result.values):
+        settings = settings_of(combo)
+        key = (json.dumps({k: v for k, v in settings.items() if k != "Traversal"}),
+               values["Vector"].tobytes(), values["W"].tobytes())
+        jobs.setdefault(key, (values, settings))
+        keys.append(key)
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        refs = dict(zip(jobs, pool.map(_reference_job, jobs.values())))
+    return [compare(values, settings_of(combo), refs[key])
+            for combo, values, key in zip(result.combinations, result.values, keys)]

@@ -14,7 +14,7 @@ import os
 import numpy as np
 import pytest
 
-from cycles_probe import compare, probe, settings_of
+from cycles_probe import compare, compare_all, probe, settings_of
 
 pytest.importorskip("generator.reference", reason="generator/reference.py has not landed yet")
 
@@ -46,12 +46,10 @@ def random_queries(n: int, seed: int = 0) -> np.ndarray:
     return rng.uniform(-2.0, 2.0, size=(n, 4)).astype(np.float32)
 
 
-def assert_all_agree(result, against=None) -> None:
-    """Each combination agrees with the reference (or with ``against``'s values)."""
+def assert_all_agree(result) -> None:
+    """Each combination of a probe result agrees with the reference."""
     failures, ties, total = [], 0, 0
-    for i, (combo, values) in enumerate(zip(result.combinations, result.values)):
-        ref = None if against is None else against.values[i]
-        comparison = compare(values, settings_of(combo), ref)
+    for combo, comparison in zip(result.combinations, compare_all(result)):
         ties += int(comparison.ties.sum())
         total += len(comparison.ties)
         if comparison.failing.any():

@@ -1,0 +1,100 @@
+"""Bad input never breaks the shader (issue 3, item 5): NaN/Inf vectors (made with math
+nodes, as a user could), coordinates of 1e7, Scale 0 or negative, out-of-range
+Dimensions/Feature/Metric/Grid/MaxDepth, Randomness outside [0, 1], Exponent <= 0.
+
+All cases share one render. Each must finish quickly, give finite outputs, and equal
+the reference, which documents the values (generator.reference.sanitize: out-of-range
+settings fall back to defined ones; query_points: non-finite coordinates become 0)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cycles_probe import compare_all, probe
+
+pytest.importorskip("generator.reference", reason="generator/reference.py has not landed yet")
+
+QUERIES = 200
+RENDER_SECONDS_LIMIT = 30.0    # a normal render of these cases takes well under a second
+OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random")
+
+CASES = {
+    "x NaN": {"poison": {"x": "nan"}},
+    "y +Inf": {"poison": {"y": "inf"}},
+    "z -Inf, 4D": {"poison": {"z": "-inf"}, "Dimensions": 4},
+    "W NaN, 4D": {"poison": {"w": "nan"}, "Dimensions": 4},
+    "all NaN, adaptive": {"poison": {a: "nan" for a in "xyzw"}, "Dimensions": 4, "Grid": 1},
+    "coordinates 1e7": {"offset": 1e7},
+    "coordinates -1e7, 4D adaptive": {"offset": -1e7, "Dimensions": 4, "Grid": 1},
+    "Scale 0": {"Scale": 0.0},
+    "Scale -5": {"Scale": -5.0},
+    "Scale -5, adaptive": {"Scale": -5.0, "Grid": 1, "DensityGradient": (0.3, 0.0, 0.0)},
+    "Dimensions 1": {"Dimensions": 1},
+    "Dimensions 5": {"Dimensions": 5},
+    "Dimensions -1": {"Dimensions": -1},
+    "Feature -1": {"Feature": -1},
+    "Feature 9": {"Feature": 9},
+    "Metric -1": {"Metric": -1},
+    "Metric 7": {"Metric": 7},
+    "Grid 3": {"Grid": 3},
+    "MaxDepth -2": {"Grid": 1, "MaxDepth": -2},
+    "MaxDepth 50": {"Grid": 1, "MaxDepth": 50, "SplitProbability": 1.0},
+    "SplitProbability 3": {"Grid": 1, "SplitProbability": 3.0},
+    "Hash 5, Traversal -1": {"Hash": 5, "Traversal": -1},
+    "Randomness -0.5": {"Randomness": -0.5},
+    "Randomness 1.5": {"Randomness": 1.5, "Feature": 3},
+    "Exponent 0": {"Metric": 3, "Exponent": 0.0},
+    "Exponent -2": {"Metric": 3, "Exponent": -2.0, "Feature": 4},
+    "Exponent 1e-6, 4D": {"Metric": 3, "Exponent": 1e-6, "Dimensions": 4},
+    "Exponent 1e6": {"Metric": 3, "Exponent": 1e6},
+}
+
+
+def case_queries(rng) -> np.ndarray:
+    """(cases, n, 4): random queries in [-2, 2], shifted by a case's offset."""
+    base = rng.uniform(-2.0, 2.0, size=(QUERIES, 4))
+    return np.stack([base + case.get("offset", 0.0) for case in CASES.values()]).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def bad_input():
+    combos = [{k: v for k, v in case.items() if k != "offset"} for case in CASES.values()]
+    result = probe(combos, case_queries(np.random.default_rng(3)), timeout=300)
+    return result, compare_all(result)
+
+
+@pytest.mark.slow
+def test_render_finishes_quickly(bad_input):
+    bad_input = bad_input[0]
+    assert bad_input.render_seconds < RENDER_SECONDS_LIMIT, (
+        f"{len(CASES)} bad-input cases took {bad_input.render_seconds:.1f} s to render")
+
+
+@pytest.mark.slow
+def test_non_finite_inputs_reach_the_node(bad_input):
+    """The math-node trick really feeds NaN/Inf (else the NaN cases test nothing)."""
+    for (name, case), values in zip(CASES.items(), bad_input[0].values):
+        for axis, kind in case.get("poison", {}).items():
+            seen = values["W"] if axis == "w" else values["Vector"][:, "xyz".index(axis)]
+            want = np.isnan(seen) if kind == "nan" else seen == float(kind)
+            assert want.all(), f"{name}: the node saw {seen[:3]} for {axis}, not {kind}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(CASES))
+def test_outputs_are_finite(bad_input, name):
+    values = bad_input[0].values[list(CASES).index(name)]
+    bad = [out for out in OUTPUTS if not np.isfinite(values[out]).all()]
+    assert not bad, f"{name}: non-finite {bad}, e.g. " + ", ".join(
+        f"{out}={values[out][~np.isfinite(values[out]).reshape(len(values[out]), -1).all(1)][0]}"
+        for out in bad)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(CASES))
+def test_outputs_are_the_references(bad_input, name):
+    comparison = bad_input[1][list(CASES).index(name)]
+    failing = int(comparison.failing.sum())
+    assert failing == 0, (
+        f"{name}: {failing} of {QUERIES} queries differ from the "
+        f"reference:\n{comparison.example(2)}")
