@@ -1,0 +1,580 @@
+"""Writes the OSL of the Cellular Noise node from the generator's definitions.
+
+One shader, ``cellular_noise``, self-contained (it includes only stdosl.h): the hashes
+are emitted from ``hashes`` (the same statement text the reference executes), the
+tables from ``tables``, and the traversal below mirrors ``reference`` step for step.
+Per dimension the code is written out from one template (components named x0, x1, ...),
+so each dimension gets small, readable, fully scalar functions.
+
+Dimension, feature, metric, grid and traversal are shader parameters: when they are
+constants (unconnected, or constant-folded Menu Switches), OSL's runtime optimizer
+removes the branches that are not taken, so one file serves every setting.
+"""
+from __future__ import annotations
+
+from . import hashes
+from .reference import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH
+from .tables import DIMENSIONS, tables
+
+SHADER_NAME = "cellular_noise"
+OSL_FILE = "cellular_noise.osl"
+
+OFFSET_BITS = 3  # each canonical offset coordinate + 2, in 3 bits
+NEIGHBOR_ID_SHIFT = 12
+
+
+def _nested(fn: str, items: list[str]) -> str:
+    """fn(fn(a, b), c) ...: OSL's min/max take two arguments."""
+    expr = items[0]
+    for item in items[1:]:
+        expr = f"{fn}({expr}, {item})"
+    return expr
+
+
+def _c(prefix: str, d: int, sep: str = ", ") -> str:
+    return sep.join(f"{prefix}{i}" for i in range(d))
+
+
+def _table(kind: str, name: str, values, per_line: int = 12) -> str:
+    """A table as an accessor function: OSL has no global variables, and a local array
+    initialised from constants is folded into a constant by OSL's optimizer."""
+    text = [str(int(v)) if kind == "int" else f"{float(v):.1f}" for v in values]
+    rows = [", ".join(text[i:i + per_line]) for i in range(0, len(text), per_line)]
+    body = ",\n        ".join(rows)
+    return (f"{kind} {name}(int i)\n{{\n    {kind} table[{len(text)}] = {{\n        {body}\n    }};\n"
+            f"    return table[i];\n}}\n")
+
+
+def _int_array(name: str, values) -> str:
+    return _table("int", name, values)
+
+
+def _float_array(name: str, values) -> str:
+    return _table("float", name, values)
+
+
+def _pack_offset(offset) -> int:
+    packed = 0
+    for k, o in enumerate(offset):
+        packed |= (int(o) + 2) << (OFFSET_BITS * k)
+    return packed
+
+
+def _pack_children(order) -> list[int]:
+    """Child ids in visiting order, 4 bits each, 8 per int."""
+    words = []
+    for start in range(0, len(order), 8):
+        word = 0
+        for j, c in enumerate(order[start:start + 8]):
+            word |= int(c) << (4 * j)
+        words.append(word - (1 << 32) if word >= 1 << 31 else word)
+    return words
+
+
+# --------------------------------------------------------------------------------------
+# hashes
+
+
+def _hash_function(hdef: hashes.HashDef) -> str:
+    params = ", ".join(f"int {v}_in" for v in hdef.inputs)
+    outs = ", ".join(f"output int {h}" for h in hdef.outputs)
+    locals_ = sorted({stmt.split()[0] for stmt in hdef.statements()}
+                     - set(hdef.inputs) - set(hdef.outputs))
+    body = [f"    int {v} = {v}_in;" for v in hdef.inputs]
+    if locals_:
+        body.append(f"    int {', '.join(locals_)};")
+    body += [f"    {stmt};" for stmt in hdef.statements()]
+    return f"void {hdef.name}({params}, {outs})\n{{\n" + "\n".join(body) + "\n}\n"
+
+
+def _cell_hash(d: int) -> str:
+    """cell_hash_Nd(kind, cell, level, seed, salt) -> 4 ints in [0, 2^24)."""
+    cells = _c("x", d)
+    pcg, mcg = hashes.HASHES[("pcg", d)], hashes.HASHES[("mcg", d)]
+    pcg_args = ("x0, x1, x2, x3 ^ extra" if d == 4 else f"{cells}, extra")
+    outs = ["h0", "h1", "h2", "h3"]
+    pcg_outs = ", ".join(outs[:len(pcg.outputs)])
+    mcg_outs = ", ".join(outs[:len(mcg.outputs)])
+    params = ", ".join(f"int x{i}" for i in range(d))
+    return f"""\
+void cell_hash_{d}d(int kind, {params}, int level, int seed, int salt,
+                  output int h0, output int h1, output int h2, output int h3)
+{{
+    int extra = key_extra(seed, level, salt);
+    h3 = 0;
+    if (kind == 1)
+        {mcg.name}({cells}, extra, {mcg_outs});
+    else
+        {pcg.name}({pcg_args}, {pcg_outs});
+}}
+"""
+
+
+# --------------------------------------------------------------------------------------
+# per-dimension traversal
+
+
+def _tables_osl(d: int) -> str:
+    T = tables(d)
+    canonical = T.canonical_order
+    order = [_pack_offset(T.neighbors[n]) | (int(n) << NEIGHBOR_ID_SHIFT) for n in canonical]
+    worley = [_pack_offset(T.neighbors[n]) for n in T.worley_order]
+    # primaries split the canonical order into segments; segment j starts at primary j
+    starts = [k for k, n in enumerate(canonical) if T.is_primary(n)]
+    ends = starts[1:] + [len(canonical)]
+    base, sign, axis = [], [], []
+    for k in starts:
+        o = T.neighbors[canonical[k]]
+        ax = int(next(i for i in range(d) if o[i]))
+        ring = abs(int(o[ax]))
+        base.append(ring - 0.5)
+        sign.append(1.0 if o[ax] < 0 else -1.0)
+        axis.append(ax)
+    depth = [w for n in range(T.n_neighbors) for w in _pack_children(T.depth_orders[n])]
+    return "".join([
+        f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n",
+        f"// Optimal order of the canonical region: offsets (3 bits each, +2) | neighbor id << {NEIGHBOR_ID_SHIFT}.\n",
+        _int_array(f"order_{d}d", order),
+        "// Segment j of the order starts at primary j, whose threshold is BASE + SIGN * a[AXIS].\n",
+        _int_array(f"segment_end_{d}d", ends),
+        _float_array(f"primary_base_{d}d", base),
+        _float_array(f"primary_sign_{d}d", sign),
+        _int_array(f"primary_axis_{d}d", axis),
+        "// Worley's fixed order: real offsets, packed as above.\n",
+        _int_array(f"worley_{d}d", worley),
+        f"// Depth order per neighbor id: child ids nearest first, 4 bits each, {max(1, (1 << d) // 8)} int(s) per neighbor.\n",
+        _int_array(f"depth_{d}d", depth),
+    ])
+
+
+def _dimension_osl(d: int) -> str:
+    T = tables(d)
+    n_children = 1 << d
+    words = max(1, n_children // 8)
+    X = _c("x", d)
+    iparams = ", ".join(f"int x{i}" for i in range(d))
+    fparams_q = ", ".join(f"float q{i}" for i in range(d))
+    q_args = _c("q", d)
+
+    def lines(fmt: str, sep: str = "\n") -> str:
+        return sep.join(fmt.format(i=i) for i in range(d))
+
+    def transform(src: str, dst: str, base: str, indent: str) -> str:
+        """dst_i = base_i + sum_k src_k * M[k][i]: canonical to real offsets."""
+        return "\n".join(
+            f"{indent}int {dst}{i} = {base.format(i=i)} + " +
+            " + ".join(f"{src}{k} * M[{4 * k + i}]" for k in range(d)) + ";"
+            for i in range(d))
+
+    def unpack(indent: str) -> str:
+        return "\n".join(f"{indent}int o{i} = ((packed >> {OFFSET_BITS * i}) & 7) - 2;"
+                         for i in range(d))
+
+    sort_pairs = {2: [(0, 1)], 3: [(0, 1), (1, 2), (0, 1)],
+                  4: [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)]}[d]
+    sort_code = "\n".join(
+        f"    if (a[{j}] > a[{i}]) {{ float t = a[{i}]; a[{i}] = a[{j}]; a[{j}] = t; "
+        f"int s = axis[{i}]; axis[{i}] = axis[{j}]; axis[{j}] = s; }}"
+        for i, j in sort_pairs)
+
+    ring_loops_open = "".join(
+        "    " * (i + 2) + f"for (int o{i} = -r; o{i} <= r; o{i}++) {{\n" for i in range(d))
+    ring_loops_close = "".join("    " * (i + 2) + "}\n" for i in reversed(range(d)))
+    ring_indent = "    " * (d + 2)
+
+    return f"""
+// ---- {d}D ---------------------------------------------------------------------------
+
+// Feature point of leaf (cell, level), in level-0 cell units, and its metric value.
+float point_value_{d}d(CellularParams P, {fparams_q}, {iparams}, int level,
+                      output float p[4])
+{{
+    int h0, h1, h2, h3;
+    cell_hash_{d}d(P.kind, {X}, level, P.seed, SALT_POINT, h0, h1, h2, h3);
+    float size = level_size(level);
+{lines("    p[{i}] = (float(x{i}) + 0.5 + P.randomness * (float(h{i}) * UNIT - 0.5)) * size;")}
+    return metric_value(P, {" , ".join(f"p[{i}] - q{i}" for i in range(d))}{", 0.0" * (4 - d)});
+}}
+
+// Whether cell (x, level) splits into 2^d children.
+int splits_{d}d(CellularParams P, {iparams}, int level)
+{{
+    if (level >= P.depth)
+        return 0;
+    int h0, h1, h2, h3;
+    cell_hash_{d}d(P.kind, {X}, level, P.seed, SALT_SPLIT, h0, h1, h2, h3);
+    float size = level_size(level) * P.inv_scale;
+    vector centre = vector({", ".join(f"(float(x{i}) + 0.5) * size" for i in range(min(d, 3)))}{", 0.0" * (3 - min(d, 3))});
+    float density = clamp(P.density_offset + dot(P.density_gradient, centre), 0.0, 1.0);
+    return float(h0) * UNIT < P.split_probability * density;
+}}
+
+// Metric value of the distance from q to the box of cell (x, level).
+float box_value_{d}d(CellularParams P, {fparams_q}, {iparams}, int level)
+{{
+    float size = level_size(level);
+{lines("    float lo{i} = float(x{i}) * size;")}
+    return metric_value(P, {", ".join(f"max(max(lo{i} - q{i}, q{i} - lo{i} - size), 0.0)" for i in range(d))}{", 0.0" * (4 - d)});
+}}
+
+// Consider the point of leaf (x, level): insert it among the n best unless it is there.
+void candidate_{d}d(CellularParams P, {fparams_q}, {iparams}, int level, output Best B)
+{{
+    float p[4];
+    float m = point_value_{d}d(P, {q_args}, {X}, level, p);
+    B.visits += 1;
+    if (m >= B.value[P.n - 1])
+        return;
+    if (P.depth > 0) {{  // a coarse leaf is reached through several neighbors
+        for (int j = 0; j < 4; j++)
+            if (j < P.n && B.level[j] == level && {" && ".join(f"B.cell[{4}*j + {i}] == x{i}" for i in range(d))})
+                return;
+    }}
+    int slot = P.n - 1;
+    while (slot > 0 && B.value[slot - 1] > m) {{
+        B.value[slot] = B.value[slot - 1];
+        B.level[slot] = B.level[slot - 1];
+        for (int i = 0; i < {d}; i++)
+            B.cell[4 * slot + i] = B.cell[4 * slot - 4 + i];
+        slot -= 1;
+    }}
+    B.value[slot] = m;
+    B.level[slot] = level;
+{lines("    B.cell[4 * slot + {i}] = x{i};")}
+}}
+
+// Cell (x, level) whose ancestors all split: its leaf, or its subtree depth first.
+// Children are visited in the order packed in depth_{d}d(order_at..) (order_at < 0: 0, 1, ...),
+// mapped to real cells by F + sum_k bit_k * M[k]; boxes farther than F_n are skipped.
+void visit_cell_{d}d(CellularParams P, {fparams_q}, {iparams}, int level, int order_at,
+                    int M[16], int F[4], output Best B)
+{{
+    if (!splits_{d}d(P, {X}, level)) {{
+        candidate_{d}d(P, {q_args}, {X}, level, B);
+        return;
+    }}
+    int next[{MAX_DEPTH + 1}];
+    int top = 0;
+    next[0] = 0;
+{lines("    int c{i} = x{i};")}
+    int lev = level;
+    while (top >= 0) {{
+        int j = next[top];
+        if (j == {n_children}) {{  // subtree done: back to the parent
+{lines("            c{i} = c{i} >> 1;")}
+            lev -= 1;
+            top -= 1;
+            continue;
+        }}
+        next[top] = j + 1;
+        int child = j;
+        if (order_at >= 0)
+            child = (depth_{d}d(order_at + (j >> 3)) >> (4 * (j & 7))) & 15;
+{lines("        int b{i} = (child >> {i}) & 1;")}
+{transform("b", "y", "2 * c{i} + F[{i}]", "        ")}
+        if (box_value_{d}d(P, {q_args}, {_c("y", d)}, lev + 1) >= B.value[P.n - 1])
+            continue;
+        if (splits_{d}d(P, {_c("y", d)}, lev + 1)) {{
+            top += 1;
+            next[top] = 0;
+{lines("            c{i} = y{i};")}
+            lev += 1;
+        }} else {{
+            candidate_{d}d(P, {q_args}, {_c("y", d)}, lev + 1, B);
+        }}
+    }}
+}}
+
+// Neighbor (x) at the query's leaf level: a coarser leaf, a leaf, or a subtree.
+void visit_neighbor_{d}d(CellularParams P, {fparams_q}, {iparams}, int level, int order_at,
+                        int M[16], int F[4], output Best B)
+{{
+    for (int k = 0; k < level; k++) {{
+{lines("        int y{i} = x{i} >> (level - k);")}
+        if (!splits_{d}d(P, {_c("y", d)}, k)) {{
+            candidate_{d}d(P, {q_args}, {_c("y", d)}, k, B);
+            return;
+        }}
+    }}
+    visit_cell_{d}d(P, {q_args}, {X}, level, order_at, M, F, B);
+}}
+
+// The n nearest points to q (level-0 cell units).
+void search_{d}d(CellularParams P, {fparams_q}, output Best B)
+{{
+    // 1. the leaf that holds q
+    int level = 0;
+{lines("    int c{i} = int(floor(q{i}));")}
+    while (level < P.depth && splits_{d}d(P, {_c("c", d)}, level)) {{
+        level += 1;
+{lines("        c{i} = int(floor(q{i} * float(1 << level)));")}
+    }}
+    float size = level_size(level);
+{lines("    float u{i} = q{i} * float(1 << level) - float(c{i});")}
+    candidate_{d}d(P, {q_args}, {_c("c", d)}, level, B);
+
+    // canonical frame: axes sorted by |u - 1/2| descending; M maps canonical to real
+    float a[4];
+    int axis[4];
+    float sgn[4];
+{lines("    a[{i}] = abs(u{i} - 0.5); axis[{i}] = {i}; sgn[{i}] = u{i} < 0.5 ? -1.0 : 1.0;")}
+{sort_code}
+    int M[16];
+    int F[4];
+    int identity[16];
+    int zero[4];
+    for (int k = 0; k < 16; k++) {{ M[k] = 0; identity[k] = (k % 5 == 0) ? 1 : 0; }}
+    for (int k = 0; k < 4; k++) zero[k] = 0;
+{lines("    M[4 * {i} + axis[{i}]] = int(sgn[axis[{i}]]);")}
+{lines("    F[{i}] = sgn[{i}] < 0.0 ? 1 : 0;")}
+
+    // 2. the radius-2 neighborhood at the leaf level
+    if (P.traversal == 1) {{
+        for (int k = 0; k < {T.n_neighbors}; k++) {{
+            int packed = worley_{d}d(k);
+{unpack("            ")}
+            float gap = 0.0;
+{lines("            gap = max(gap, o{i} > 0 ? float(o{i}) - u{i} : (o{i} < 0 ? u{i} - float(o{i}) - 1.0 : 0.0));")}
+            if (B.value[P.n - 1] <= chebyshev_bound(P, gap * size))
+                continue;
+            visit_neighbor_{d}d(P, {q_args}, {", ".join(f"c{i} + o{i}" for i in range(d))}, level, -1, identity, zero, B);
+        }}
+    }} else {{
+        int k = 0;
+        for (int j = 0; j < {T.n_primaries}; j++) {{
+            float t = primary_base_{d}d(j) + primary_sign_{d}d(j) * a[primary_axis_{d}d(j)];
+            if (B.value[P.n - 1] <= chebyshev_bound(P, t * size))
+                break;
+            for (; k < segment_end_{d}d(j); k++) {{
+                int packed = order_{d}d(k);
+{unpack("                ")}
+{transform("o", "n", "c{i}", "                ")}
+                visit_neighbor_{d}d(P, {q_args}, {_c("n", d)}, level,
+                                   {words} * (packed >> {NEIGHBOR_ID_SHIFT}), M, F, B);
+            }}
+        }}
+    }}
+
+    // 3. exactness: beyond the neighborhood (2^d corners, ring 3), level-0 rings
+    float outside = min(1.5 - a[{d - 1}], 2.5 - a[0]) * size;
+    if (B.value[P.n - 1] <= chebyshev_bound(P, outside))
+        return;
+{lines("    int z{i} = int(floor(q{i}));")}
+    float m0 = 1.0;
+{lines("    m0 = min(m0, min(q{i} - float(z{i}), 1.0 - (q{i} - float(z{i}))));")}
+    for (int r = 0; r <= P.ring_limit; r++) {{
+        if (r >= 1 && B.value[P.n - 1] <= chebyshev_bound(P, float(r - 1) + m0))
+            break;
+{ring_loops_open}{ring_indent}int ring = {_nested("max", [f"abs(o{i})" for i in range(d)])};
+{ring_indent}if (ring != r)
+{ring_indent}    continue;
+{ring_indent}int corner = {" && ".join(f"abs(o{i}) == 2" for i in range(d))};
+{ring_indent}if (level == 0 && r <= 2 && !corner)
+{ring_indent}    continue;  // visited in step 2
+{ring_indent}if (box_value_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0) >= B.value[P.n - 1])
+{ring_indent}    continue;
+{ring_indent}visit_cell_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0, -1, identity, zero, B);
+{ring_loops_close}    }}
+}}
+
+void cellular_{d}d(CellularParams P, {fparams_q}, output float distance, output color col,
+                  output point position, output float w, output float random)
+{{
+    Best B;
+    for (int j = 0; j < 4; j++) {{
+        B.value[j] = BIG;
+        B.level[j] = -1;  // no leaf: never equal to a real one
+    }}
+    for (int j = 0; j < 16; j++)
+        B.cell[j] = 0;
+    B.visits = 0;
+    search_{d}d(P, {q_args}, B);
+    int slot = P.feature == 4 ? 0 : P.n - 1;
+    distance = P.feature == 4 ? metric_distance(P, B.value[1]) - metric_distance(P, B.value[0])
+                              : metric_distance(P, B.value[P.n - 1]);
+{lines("    int x{i} = B.cell[4 * slot + {i}];")}
+    float p[4];
+    point_value_{d}d(P, {q_args}, {X}, B.level[slot], p);
+    position = point({", ".join(f"p[{i}]" if i < d else "0.0" for i in range(3))}) * P.inv_scale;
+    w = {"p[3] * P.inv_scale" if d == 4 else "0.0"};
+    int h0, h1, h2, h3;
+    cell_hash_{d}d(P.kind, {X}, B.level[slot], P.seed, SALT_COLOR, h0, h1, h2, h3);
+    col = color(float(h0) * UNIT, float(h1) * UNIT, float(h2) * UNIT);
+    cell_hash_{d}d(P.kind, {X}, B.level[slot], P.seed, SALT_RANDOM, h0, h1, h2, h3);
+    random = float(h0) * UNIT;
+}}
+"""
+
+
+# --------------------------------------------------------------------------------------
+# shared parts and the shader
+
+SHARED_FUNCTIONS = f"""\
+// Settings after sanitising, shared by every function (like Cycles' VoronoiParams).
+struct CellularParams {{
+    int n;                 // how many nearest points are searched (F_n)
+    int feature;           // 0..3 = F1..F4, 4 = F2 - F1
+    int metric;            // 0 Euclidean, 1 Manhattan, 2 Chebyshev, 3 Minkowski
+    float p;               // Minkowski exponent
+    int kind;              // hash: 0 PCG, 1 Park-Miller MCG
+    int traversal;         // 0 optimal order, 1 Worley's order
+    int depth;             // adaptive grid levels below level 0 (0: uniform grid)
+    float split_probability;
+    vector density_gradient;
+    float density_offset;
+    float randomness;
+    float inv_scale;
+    int seed;
+    int ring_limit;        // bound of the exactness search, in level-0 rings
+}};
+
+// The n best points so far: metric values ascending, and their leaves.
+struct Best {{
+    float value[4];
+    int cell[16];          // 4 ints per slot
+    int level[4];
+    int visits;            // feature points computed
+}};
+
+float level_size(int level) {{ return 1.0 / float(1 << level); }}
+
+// Distances are compared as "metric values": squared for Euclidean, sum |x|^p for Minkowski.
+float metric_value(CellularParams P, float x0, float x1, float x2, float x3)
+{{
+    if (P.metric == 1)
+        return abs(x0) + abs(x1) + abs(x2) + abs(x3);
+    if (P.metric == 2)
+        return max(max(abs(x0), abs(x1)), max(abs(x2), abs(x3)));
+    if (P.metric == 3)
+        return pow(abs(x0), P.p) + pow(abs(x1), P.p) + pow(abs(x2), P.p) + pow(abs(x3), P.p);
+    return x0 * x0 + x1 * x1 + x2 * x2 + x3 * x3;
+}}
+
+float metric_distance(CellularParams P, float value)
+{{
+    if (P.metric == 0)
+        return sqrt(value);
+    if (P.metric == 3)
+        return pow(value, 1.0 / P.p);
+    return value;
+}}
+
+// Metric value below which no point at Chebyshev distance >= t can be (any L_p >= L_inf).
+float chebyshev_bound(CellularParams P, float t)
+{{
+    float c = max(t, 0.0);
+    if (P.metric == 0)
+        return c * c;
+    if (P.metric == 3)
+        return pow(c, P.p);
+    return c;
+}}
+"""
+
+
+def _shader() -> str:
+    lo, hi = EXPONENT_RANGE
+    return f"""
+shader {SHADER_NAME}(
+    point Vector = P
+        [[ string help = "Texture coordinate; unconnected: generated coordinates" ]],
+    float W = 0.0 [[ string help = "Fourth coordinate (4D)" ]],
+    float Scale = 5.0 [[ string help = "Cells per unit" ]],
+    float Randomness = 1.0 [[ string help = "0: points at cell centres, 1: anywhere in the cell" ]],
+    float Exponent = 0.5 [[ string help = "Minkowski exponent, clamped to [{lo}, {hi}]" ]],
+    int Seed = 0 [[ string help = "Changes the pattern" ]],
+    int Dimensions = 3 [[ string help = "2, 3 or 4" ]],
+    int Feature = 0 [[ string help = "0..3: F1..F4, 4: F2 - F1" ]],
+    int Metric = 0 [[ string help = "0 Euclidean, 1 Manhattan, 2 Chebyshev, 3 Minkowski" ]],
+    int Grid = 0 [[ string help = "0 uniform, 1 adaptive" ]],
+    int MaxDepth = 2 [[ string help = "Adaptive grid: levels of subdivision, 0..{MAX_DEPTH}" ]],
+    float SplitProbability = 0.5 [[ string help = "Adaptive grid: probability that a cell splits" ]],
+    vector DensityGradient = vector(0.0, 0.0, 0.0)
+        [[ string help = "Adaptive grid: density = clamp(offset + dot(gradient, cell centre), 0, 1)" ]],
+    float DensityOffset = 1.0 [[ string help = "Adaptive grid: density at the origin" ]],
+    int Hash = 0 [[ string help = "0 PCG, 1 Park-Miller MCG (the paper's)" ]],
+    int Traversal = 0 [[ string help = "0 optimal order (the paper's), 1 Worley's order" ]],
+    output float Distance = 0.0,
+    output color Color = color(0.0),
+    output point Position = point(0.0),
+    output float OutW = 0.0,
+    output float Random = 0.0)
+{{
+    CellularParams S;
+    S.feature = clamp(Feature, 0, 4);
+    S.n = S.feature == 4 ? 2 : S.feature + 1;
+    S.metric = (Metric >= 0 && Metric <= 3) ? Metric : 0;
+    S.p = clamp(isfinite(Exponent) ? Exponent : 1.0, {lo}, {hi});
+    S.kind = Hash == 1 ? 1 : 0;
+    S.traversal = Traversal == 1 ? 1 : 0;
+    S.depth = Grid == 1 ? clamp(MaxDepth, 0, {MAX_DEPTH}) : 0;
+    S.split_probability = clamp(isfinite(SplitProbability) ? SplitProbability : 0.0, 0.0, 1.0);
+    S.density_gradient = DensityGradient;
+    for (int i = 0; i < 3; i++)
+        if (!isfinite(S.density_gradient[i]))
+            S.density_gradient[i] = 0.0;
+    S.density_offset = isfinite(DensityOffset) ? DensityOffset : 1.0;
+    S.randomness = clamp(isfinite(Randomness) ? Randomness : 1.0, 0.0, 1.0);
+    float scale = isfinite(Scale) ? Scale : 0.0;
+    S.inv_scale = scale != 0.0 ? 1.0 / scale : 0.0;
+    S.seed = Seed;
+    int dims = (Dimensions == 2 || Dimensions == 4) ? Dimensions : 3;
+    float bound_exponent = S.metric == 0 ? 2.0 : (S.metric == 1 ? 1.0 : (S.metric == 2 ? 1e30 : S.p));
+    S.ring_limit = int(floor(2.0 * pow(float(dims), 1.0 / bound_exponent))) + 2;
+
+    point coords = Vector;
+    if (!isconnected(Vector))
+        getattribute("geom:generated", coords);
+    float q[4];
+    for (int i = 0; i < 4; i++) {{
+        q[i] = (i < 3 ? coords[i] : W) * scale;
+        q[i] = isfinite(q[i]) ? clamp(q[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
+    }}
+    if (dims == 2)
+        cellular_2d(S, q[0], q[1], Distance, Color, Position, OutW, Random);
+    else if (dims == 4)
+        cellular_4d(S, q[0], q[1], q[2], q[3], Distance, Color, Position, OutW, Random);
+    else
+        cellular_3d(S, q[0], q[1], q[2], Distance, Color, Position, OutW, Random);
+}}
+"""
+
+
+def header(source_files) -> str:
+    return (
+        "// Cellular Noise: fast and adaptive procedural cellular noise (Jonchier, Derouet-Jourdan\n"
+        "// and Salvati, JCGT 2019), F1-F4 on a uniform or adaptive grid in 2D, 3D and 4D.\n"
+        "//\n"
+        "// GENERATED FILE, DO NOT EDIT. Written by `python -m generator` from\n"
+        f"// {', '.join(source_files)}.\n"
+        "// Self-contained: paste it into a Text datablock and use it in a Script node.\n"
+        f"// Tables: {', '.join(f'{d}D {tables(d).n_regions} regions x {tables(d).n_neighbors} neighbors' for d in DIMENSIONS)}\n"
+        "// (stored as the canonical region's order; other regions by symmetry).\n"
+    )
+
+
+def generate() -> dict[str, str]:
+    """File name -> text of every file in osl/."""
+    hash_defs = []
+    for hdef in (hashes.PCG3D, hashes.PCG4D, hashes.MCG2D, hashes.MCG3D, hashes.MCG4D):
+        hash_defs.append(_hash_function(hdef))
+    parts = [
+        header(["generator/tables.py", "generator/hashes.py", "generator/emit_osl.py"]),
+        '\n#include "stdosl.h"\n\n',
+        "#define UNIT (1.0 / 16777216.0)  // hash ints are in [0, 2^24): exact floats in [0, 1)\n",
+        "".join(f"#define {name} {value}\n" for name, value in (
+            ("SALT_POINT", hashes.SALT_POINT), ("SALT_SPLIT", hashes.SALT_SPLIT),
+            ("SALT_COLOR", hashes.SALT_COLOR), ("SALT_RANDOM", hashes.SALT_RANDOM))),
+        "#define BIG 1e30\n\n",
+        "// ---- hashes (generator/hashes.py) ------------------------------------------------\n\n",
+        hashes.HELPERS_OSL, "\n",
+        "\n".join(hash_defs), "\n",
+        "\n".join(_cell_hash(d) for d in DIMENSIONS), "\n",
+        SHARED_FUNCTIONS,
+    ]
+    for d in DIMENSIONS:
+        parts.append(f"\n// ---- {d}D tables (generator/tables.py) ----------------------------------------\n\n")
+        parts.append(_tables_osl(d))
+        parts.append(_dimension_osl(d))
+    parts.append(_shader())
+    return {OSL_FILE: "".join(parts)}

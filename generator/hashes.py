@@ -1,0 +1,216 @@
+"""Integer hashes, each defined once as a few lines of C-like statements.
+
+The same statement text is executed here on NumPy arrays with exact 32-bit signed
+wraparound (the reference model) and emitted verbatim into the OSL (which has only
+32-bit signed ints). Each hash maps a key (cell ints, level, seed, salt) to integers in
+[0, 2^24), turned into floats in [0, 1) by an exact division by 2^24.
+
+Keys. ``S = seed * 805306457 + level * 12582917 + salt * 402653189`` (wrapping) folds the
+parts that are not cell coordinates; ``salt`` separates the uses of one cell:
+0 feature point, 1 split decision, 2 colour, 3 random output.
+
+* ``pcg``: PCG3D / PCG4D of Jarzynski and Olano (JCGT 2020), with logical shifts.
+  2D hashes (x, y, S) with PCG3D; 3D hashes (x, y, z, S) with PCG4D; 4D hashes
+  (x, y, z, w ^ S) with PCG4D: a 4D key has five integers, so S is folded into w.
+* ``mcg``: the paper's Park-Miller MCG (a = 48271, m = 2^31 - 1), seeded as the paper
+  says by multiplying the inputs by large primes and xor-ing them (primes of Teschner et
+  al. 2003 and of the classic hash-table prime list), then one MCG step per output,
+  computed with Schrage's method so no product overflows 32 bits.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+SALT_POINT, SALT_SPLIT, SALT_COLOR, SALT_RANDOM = 0, 1, 2, 3
+HASH_IDS = {"pcg": 0, "mcg": 1}
+UNIT = 1.0 / 16777216.0  # 2^-24: unit(h) = h * UNIT is exact in float32 and float64
+
+# Helper functions the statements may call; their OSL text is emitted once.
+HELPERS_OSL = """\
+// Logical shift right of a 32-bit int (OSL's >> is arithmetic), 0 < k < 32.
+int lsr(int a, int k) { return (a >> k) & ((1 << (32 - k)) - 1); }
+
+// Fold the non-coordinate parts of a key into one int.
+int key_extra(int seed, int level, int salt)
+{
+    return seed * 805306457 + level * 12582917 + salt * 402653189;
+}
+"""
+
+KEY_EXTRA = "seed * 805306457 + level * 12582917 + salt * 402653189"
+
+
+@dataclass(frozen=True)
+class HashDef:
+    name: str
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    body: str  # C-like statements, one per line, valid in OSL and in Python over I32
+
+    def statements(self):
+        for line in self.body.strip().splitlines():
+            line = line.strip().rstrip(";")
+            if line and not line.startswith("//"):
+                yield line
+
+
+_PCG_MIX4 = """
+v0 += v1 * v3;
+v1 += v2 * v0;
+v2 += v0 * v1;
+v3 += v1 * v2;
+"""
+_PCG_MIX3 = """
+v0 += v1 * v2;
+v1 += v2 * v0;
+v2 += v0 * v1;
+"""
+
+PCG3D = HashDef("pcg3d", ("v0", "v1", "v2"), ("h0", "h1", "h2"), f"""
+v0 = v0 * 1664525 + 1013904223;
+v1 = v1 * 1664525 + 1013904223;
+v2 = v2 * 1664525 + 1013904223;
+{_PCG_MIX3}
+v0 ^= lsr(v0, 16);
+v1 ^= lsr(v1, 16);
+v2 ^= lsr(v2, 16);
+{_PCG_MIX3}
+h0 = lsr(v0, 8);
+h1 = lsr(v1, 8);
+h2 = lsr(v2, 8);
+""")
+
+PCG4D = HashDef("pcg4d", ("v0", "v1", "v2", "v3"), ("h0", "h1", "h2", "h3"), f"""
+v0 = v0 * 1664525 + 1013904223;
+v1 = v1 * 1664525 + 1013904223;
+v2 = v2 * 1664525 + 1013904223;
+v3 = v3 * 1664525 + 1013904223;
+{_PCG_MIX4}
+v0 ^= lsr(v0, 16);
+v1 ^= lsr(v1, 16);
+v2 ^= lsr(v2, 16);
+v3 ^= lsr(v3, 16);
+{_PCG_MIX4}
+h0 = lsr(v0, 8);
+h1 = lsr(v1, 8);
+h2 = lsr(v2, 8);
+h3 = lsr(v3, 8);
+""")
+
+# One Park-Miller step s -> 48271 s mod (2^31 - 1) by Schrage: q = m / a, r = m % a.
+_MCG_STEP = """
+t = 48271 * (s % 44488) - 3399 * (s / 44488);
+s = t + 2147483647 * (t <= 0);
+"""
+
+
+def _mcg(name: str, n_in: int, n_out: int) -> HashDef:
+    primes = (73856093, 19349663, 83492791, 50331653)
+    inputs = tuple(f"v{i}" for i in range(n_in))
+    seed_expr = " ^ ".join(f"v{i} * {primes[i]}" for i in range(n_in - 1))
+    # the last input is the folded key extra S
+    body = [f"s = {seed_expr} ^ v{n_in - 1};",
+            "s = (s & 2147483647) % 2147483646 + 1;"]
+    for k in range(n_out):
+        body += [_MCG_STEP, f"h{k} = lsr(s, 7);"]
+    return HashDef(name, inputs, tuple(f"h{k}" for k in range(n_out)), "\n".join(body))
+
+
+MCG2D = _mcg("mcg2d", 3, 3)
+MCG3D = _mcg("mcg3d", 4, 4)
+MCG4D = _mcg("mcg4d", 5, 4)
+
+# per hash kind and dimension: the function and how many cell ints it takes
+HASHES = {
+    ("pcg", 2): PCG3D, ("pcg", 3): PCG4D, ("pcg", 4): PCG4D,
+    ("mcg", 2): MCG2D, ("mcg", 3): MCG3D, ("mcg", 4): MCG4D,
+}
+
+
+def n_outputs(kind: str, d: int) -> int:
+    return len(HASHES[(kind, d)].outputs)
+
+
+# ---------------------------------------------------------------------------------------
+# Python evaluation with exact 32-bit signed semantics
+
+
+def _wrap(x):
+    return ((np.asarray(x, dtype=np.int64) + 2**31) & 0xFFFFFFFF) - 2**31
+
+
+class I32:
+    """A NumPy int array that behaves like OSL's 32-bit signed int."""
+
+    __slots__ = ("v",)
+
+    def __init__(self, v):
+        self.v = _wrap(v.v if isinstance(v, I32) else v)
+
+    @staticmethod
+    def _val(x):
+        return x.v if isinstance(x, I32) else np.int64(x)
+
+    def __add__(self, o): return I32(self.v + self._val(o))
+    __radd__ = __add__
+    def __sub__(self, o): return I32(self.v - self._val(o))
+    def __rsub__(self, o): return I32(self._val(o) - self.v)
+    def __mul__(self, o): return I32(self.v * self._val(o))
+    __rmul__ = __mul__
+    def __xor__(self, o): return I32(self.v ^ self._val(o))
+    __rxor__ = __xor__
+    def __and__(self, o): return I32(self.v & self._val(o))
+    __rand__ = __and__
+    def __rshift__(self, k): return I32(self.v >> self._val(k))
+    def __lshift__(self, k): return I32(self.v << self._val(k))
+    def __le__(self, o): return I32((self.v <= self._val(o)).astype(np.int64))
+
+    def __truediv__(self, o):  # C division: truncates toward zero
+        a, b = self.v, self._val(o)
+        q = np.abs(a) // np.abs(b)
+        return I32(np.where((a < 0) != (b < 0), -q, q))
+
+    def __mod__(self, o):  # C remainder: sign of the dividend
+        return I32(self.v - (self / o).v * self._val(o))
+
+
+def _lsr(a: I32, k: int) -> I32:
+    return (a >> k) & ((1 << (32 - k)) - 1)
+
+
+@lru_cache(maxsize=None)
+def _compiled(hdef: HashDef):
+    return compile("\n".join(hdef.statements()), hdef.name, "exec")
+
+
+def run(hdef: HashDef, *args) -> list[np.ndarray]:
+    """Evaluate a hash on int arrays; returns its outputs as int64 arrays."""
+    env = {"lsr": _lsr}
+    for name, a in zip(hdef.inputs, args):
+        env[name] = I32(a)
+    exec(_compiled(hdef), {"__builtins__": {}}, env)  # noqa: S102 - our own constant text
+    return [env[o].v for o in hdef.outputs]
+
+
+def key_extra(seed, level, salt) -> np.ndarray:
+    return (I32(seed) * 805306457 + I32(level) * 12582917 + I32(salt) * 402653189).v
+
+
+def cell_hash(kind: str, cells, level, seed, salt) -> list[np.ndarray]:
+    """Hash of cells (list of d int arrays) at a level: list of ints in [0, 2^24)."""
+    d = len(cells)
+    extra = key_extra(seed, level, salt)
+    hdef = HASHES[(kind, d)]
+    if kind == "pcg" and d == 4:
+        args = [cells[0], cells[1], cells[2], (I32(cells[3]) ^ I32(extra)).v]
+    else:
+        args = list(cells) + [extra]
+    return run(hdef, *args)
+
+
+def cell_units(kind: str, cells, level, seed, salt) -> list[np.ndarray]:
+    """The same as cell_hash, as floats in [0, 1)."""
+    return [h.astype(np.float64) * UNIT for h in cell_hash(kind, cells, level, seed, salt)]

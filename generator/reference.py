@@ -1,0 +1,417 @@
+"""The reference model: exact F1-F4 on the uniform and adaptive grids, vectorised over queries.
+
+It follows, step for step, the traversal the OSL shader runs (so it also counts the cells
+whose feature point is computed), and uses the same tables (``tables``) and hashes
+(``hashes``). The settings are sanitised exactly as in the shader (``sanitize``).
+
+Traversal of one query q (in cell units, q = Vector * Scale):
+1. Locate the leaf (cell c, level l) that holds q: descend while the cell splits.
+2. Visit the own leaf, then the level-l neighbors, either in the *optimal order* of
+   q's region (stop before a primary neighbor once F_n <= its threshold) or in
+   *Worley's* fixed order (skip a cell once F_n <= the Chebyshev distance to its box).
+   A neighbor whose ancestor is a coarser leaf contributes that leaf's point (once: a
+   point already among the n best is not inserted again); a neighbor that splits is
+   searched depth first, children in depth order, skipping boxes farther than F_n.
+3. Exactness: if F_n exceeds the Chebyshev distance to everything outside the radius-2
+   neighborhood (the 2^d corners and ring 3), search level-0 cells ring by ring (with the
+   metric's own box distance) until the ring's lower bound reaches F_n. Each level-0
+   cell holds at least one point, so F_n < 2 d^(1/p) and at most floor(2 d^(1/p)) + 2
+   rings are needed: the search is bounded.
+
+Distances are kept in "metric value" form (squared for Euclidean, sum of |x|^p for
+Minkowski), and thresholds are converted to it, so the loop needs no roots.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import hashes
+from .tables import tables
+
+MAX_DEPTH = 4                 # adaptive levels 0..4
+EXPONENT_RANGE = (0.5, 16.0)  # Minkowski exponent clamp: bounded search, no float overflow
+COORD_LIMIT = float(2 ** 26)  # |q| clamp: level-4 cell indices stay inside 32-bit ints
+EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = range(4)
+F2_MINUS_F1 = 4
+HASH_KINDS = ("pcg", "mcg")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Shader inputs, named as the OSL parameters (snake_case)."""
+    dimensions: int = 3
+    feature: int = 0            # 0..3 = F1..F4, 4 = F2 - F1
+    metric: int = EUCLIDEAN
+    grid: int = 0               # 0 uniform, 1 adaptive
+    max_depth: int = 2
+    split_probability: float = 0.5
+    density_gradient: tuple = (0.0, 0.0, 0.0)
+    density_offset: float = 1.0
+    hash: int = 0               # index into HASH_KINDS
+    traversal: int = 0          # 0 optimal order, 1 Worley's order
+    scale: float = 5.0
+    randomness: float = 1.0
+    exponent: float = 0.5
+    seed: int = 0
+
+
+def _finite_or(x: float, default: float) -> float:
+    return float(x) if math.isfinite(x) else default
+
+
+def sanitize(s: Settings) -> Settings:
+    """Out-of-range settings become defined values (the shader does the same)."""
+    return replace(
+        s,
+        dimensions=s.dimensions if s.dimensions in (2, 3, 4) else 3,
+        feature=min(max(int(s.feature), 0), 4),
+        metric=s.metric if s.metric in range(4) else EUCLIDEAN,
+        grid=1 if s.grid == 1 else 0,
+        max_depth=min(max(int(s.max_depth), 0), MAX_DEPTH) if s.grid == 1 else 0,
+        split_probability=min(max(_finite_or(s.split_probability, 0.0), 0.0), 1.0),
+        density_gradient=tuple(_finite_or(g, 0.0) for g in s.density_gradient),
+        density_offset=_finite_or(s.density_offset, 1.0),
+        hash=1 if s.hash == 1 else 0,
+        traversal=1 if s.traversal == 1 else 0,
+        scale=_finite_or(s.scale, 0.0),
+        randomness=min(max(_finite_or(s.randomness, 1.0), 0.0), 1.0),
+        exponent=min(max(_finite_or(s.exponent, 1.0), EXPONENT_RANGE[0]), EXPONENT_RANGE[1]),
+    )
+
+
+def n_searched(feature: int) -> int:
+    return 2 if feature == F2_MINUS_F1 else feature + 1
+
+
+def query_points(vectors, w, s: Settings) -> np.ndarray:
+    """Query points in cell units, as float32 like the shader: (N, d) float64 array."""
+    v = np.asarray(vectors, dtype=np.float32).reshape(-1, 3)
+    comps = [v[:, 0], v[:, 1]]
+    if s.dimensions >= 3:
+        comps.append(v[:, 2])
+    if s.dimensions == 4:
+        comps.append(np.asarray(w, dtype=np.float32).reshape(-1))
+    q = np.stack(comps, axis=1) * np.float32(s.scale)
+    q = np.where(np.isfinite(q), q, np.float32(0.0))
+    return np.clip(q, -COORD_LIMIT, COORD_LIMIT).astype(np.float64)
+
+
+class Metric:
+    """Distances in metric-value form, and conversions of Chebyshev bounds to it."""
+
+    def __init__(self, kind: int, exponent: float):
+        self.kind, self.p = kind, exponent
+
+    def value(self, diff: np.ndarray) -> np.ndarray:
+        a = np.abs(diff)
+        if self.kind == EUCLIDEAN:
+            return (a * a).sum(axis=-1)
+        if self.kind == MANHATTAN:
+            return a.sum(axis=-1)
+        if self.kind == CHEBYSHEV:
+            return a.max(axis=-1)
+        return (a ** self.p).sum(axis=-1)
+
+    def from_chebyshev(self, t):
+        """A lower bound, in metric-value form, for points at Chebyshev distance >= t."""
+        t = np.maximum(t, 0.0)
+        if self.kind == EUCLIDEAN:
+            return t * t
+        if self.kind == MINKOWSKI:
+            return t ** self.p
+        return t
+
+    def distance(self, value):
+        if self.kind == EUCLIDEAN:
+            return np.sqrt(value)
+        if self.kind == MINKOWSKI:
+            return value ** (1.0 / self.p)
+        return value
+
+    def ring_limit(self, d: int) -> int:
+        """Rings of level-0 cells the exactness search may need (see module doc)."""
+        p = {EUCLIDEAN: 2.0, MANHATTAN: 1.0, CHEBYSHEV: math.inf}.get(self.kind, self.p)
+        return int(math.floor(2.0 * d ** (1.0 / p))) + 2
+
+
+class Grid:
+    """Leaves, split decisions and feature points of the (adaptive) grid."""
+
+    def __init__(self, s: Settings):
+        self.s = s
+        self.d = s.dimensions
+        self.kind = HASH_KINDS[s.hash]
+        self.depth = s.max_depth if s.grid == 1 else 0
+        self.inv_scale = 1.0 / s.scale if s.scale != 0.0 else 0.0
+
+    def splits(self, cells: np.ndarray, level: np.ndarray) -> np.ndarray:
+        """Whether cells (m, d) at levels (m,) split into 2^d children."""
+        level = np.broadcast_to(np.asarray(level), cells.shape[:1])
+        out = level < self.depth
+        if not out.any():
+            return out
+        h = hashes.cell_units(self.kind, list(cells.T), level, self.s.seed, hashes.SALT_SPLIT)[0]
+        size = np.ldexp(1.0, -level)
+        centre = (cells + 0.5) * size[:, None] * self.inv_scale
+        g = np.array(self.s.density_gradient, dtype=np.float64)[: min(self.d, 3)]
+        density = np.clip(self.s.density_offset + centre[:, : len(g)] @ g, 0.0, 1.0)
+        return out & (h < self.s.split_probability * density)
+
+    def points(self, cells: np.ndarray, level: np.ndarray) -> np.ndarray:
+        """Feature points (m, d), in level-0 cell units, of leaves (cells, level)."""
+        h = np.stack(hashes.cell_units(self.kind, list(cells.T), level, self.s.seed,
+                                       hashes.SALT_POINT)[: self.d], axis=1)
+        size = np.ldexp(1.0, -np.asarray(level))
+        return (cells + 0.5 + self.s.randomness * (h - 0.5)) * np.reshape(size, (-1, 1))
+
+    def locate(self, q: np.ndarray):
+        """Leaf (cells, levels) containing each query point."""
+        level = np.zeros(len(q), dtype=np.int64)
+        cells = np.floor(q).astype(np.int64)
+        pending = np.arange(len(q))
+        for k in range(self.depth):
+            split = self.splits(cells[pending], k)
+            pending = pending[split]
+            if not len(pending):
+                break
+            level[pending] = k + 1
+            cells[pending] = np.floor(np.ldexp(q[pending], k + 1)).astype(np.int64)
+        return cells, level
+
+
+class Search:
+    """The n best (metric value, leaf) per query, with visit counts."""
+
+    def __init__(self, q: np.ndarray, n: int, grid: Grid, metric: Metric):
+        m = len(q)
+        self.q, self.n, self.grid, self.metric = q, n, grid, metric
+        self.best = np.full((m, n), np.inf)
+        self.cells = np.zeros((m, n, q.shape[1]), dtype=np.int64)
+        self.levels = np.full((m, n), -1, dtype=np.int64)
+        self.visits = np.zeros(m, dtype=np.int64)
+
+    @property
+    def fn(self) -> np.ndarray:
+        return self.best[:, -1]
+
+    def candidate(self, idx: np.ndarray, cells: np.ndarray, level: np.ndarray) -> None:
+        """Consider the points of leaves (cells, level) for queries idx."""
+        if not len(idx):
+            return
+        level = np.broadcast_to(np.asarray(level), idx.shape)
+        self.visits[idx] += 1
+        value = self.metric.value(self.grid.points(cells, level) - self.q[idx])
+        better = value < self.best[idx, -1]
+        idx, cells, level, value = idx[better], cells[better], level[better], value[better]
+        # a coarse leaf reached through several neighbors is inserted once
+        same = (self.levels[idx] == level[:, None]) & (self.cells[idx] == cells[:, None, :]).all(-1)
+        fresh = ~same.any(axis=1)
+        idx, cells, level, value = idx[fresh], cells[fresh], level[fresh], value[fresh]
+        slot = (self.best[idx] <= value[:, None]).sum(axis=1)  # after equal values
+        for j in range(self.n - 1, 0, -1):
+            move = slot < j
+            rows = idx[move]
+            self.best[rows, j] = self.best[rows, j - 1]
+            self.cells[rows, j] = self.cells[rows, j - 1]
+            self.levels[rows, j] = self.levels[rows, j - 1]
+        self.best[idx, slot] = value
+        self.cells[idx, slot] = cells
+        self.levels[idx, slot] = level
+
+    def box_value(self, idx, cells, level) -> np.ndarray:
+        """Metric value of the distance from q to the boxes of cells at level."""
+        size = np.ldexp(1.0, -np.asarray(level)).reshape(-1, 1)
+        lo = cells * size
+        q = self.q[idx]
+        gap = np.maximum(np.maximum(lo - q, q - (lo + size)), 0.0)
+        return self.metric.value(gap)
+
+    def visit_cell(self, idx, cells, level, child_bits) -> None:
+        """Cell (cells, level) whose ancestors all split: its leaf, or its subtree.
+
+        child_bits (m, 2^d, d): the real child offsets in visiting order per query."""
+        if not len(idx):
+            return
+        split = self.grid.splits(cells, level)
+        self.candidate(idx[~split], cells[~split], level[~split])
+        if not split.any():
+            return
+        idx, cells, level, child_bits = idx[split], cells[split], level[split], child_bits[split]
+        for c in range(child_bits.shape[1]):
+            child = 2 * cells + child_bits[:, c]
+            near = self.box_value(idx, child, level + 1) < self.best[idx, -1]
+            self.visit_cell(idx[near], child[near], level[near] + 1, child_bits[near])
+
+    def visit_neighbor(self, idx, cells, level, child_bits) -> None:
+        """Neighbor cells at the query's leaf level: a coarser leaf, a leaf or a subtree."""
+        pending = np.ones(len(idx), dtype=bool)
+        for k in range(int(level.max(initial=0))):
+            rows = np.nonzero(pending & (level > k))[0]
+            if not len(rows):
+                break
+            ancestor = cells[rows] >> (level[rows] - k)[:, None]
+            leaf = ~self.grid.splits(ancestor, k)
+            self.candidate(idx[rows[leaf]], ancestor[leaf], k)
+            pending[rows[leaf]] = False
+        self.visit_cell(idx[pending], cells[pending], level[pending], child_bits[pending])
+
+
+def _canonical_frame(u: np.ndarray):
+    """Per query: perm (m, d), signs (m, d) and a (m, d) = |u - 1/2| by canonical axis."""
+    w = u - 0.5
+    perm = np.argsort(-np.abs(w), axis=1, kind="stable")
+    signs = np.where(w < 0, -1, 1)
+    a = np.take_along_axis(np.abs(w), perm, axis=1)
+    return perm, signs, a
+
+
+def _to_real(offsets_can: np.ndarray, perm, signs) -> np.ndarray:
+    """Canonical offsets (d,) or (m, d) to real offsets (m, d) per query."""
+    m, d = perm.shape
+    o = np.broadcast_to(offsets_can, (m, d))
+    real = np.zeros((m, d), dtype=np.int64)
+    rows = np.arange(m)
+    for k in range(d):
+        axis = perm[:, k]
+        real[rows, axis] = signs[rows, axis] * o[:, k]
+    return real
+
+
+def _child_bits(order: np.ndarray, perm, signs) -> np.ndarray:
+    """Canonical child indices in visiting order -> real child bit offsets (m, 2^d, d)."""
+    m, d = perm.shape
+    out = np.zeros((m, len(order), d), dtype=np.int64)
+    rows = np.arange(m)
+    for j, c in enumerate(order):
+        for k in range(d):
+            bit = (int(c) >> k) & 1
+            axis = perm[:, k]
+            out[rows, j, axis] = np.where(signs[rows, axis] > 0, bit, 1 - bit)
+    return out
+
+
+def _no_children(m: int, d: int) -> np.ndarray:
+    return np.zeros((m, 0, d), dtype=np.int64)
+
+
+def _identity_child_bits(m: int, d: int) -> np.ndarray:
+    bits = np.array([[(c >> k) & 1 for k in range(d)] for c in range(1 << d)], dtype=np.int64)
+    return np.broadcast_to(bits, (m, 1 << d, d))
+
+
+def _neighborhood_optimal(search: Search, cells, level, u):
+    T = tables(search.q.shape[1])
+    perm, signs, a = _canonical_frame(u)
+    size = np.ldexp(1.0, -level)
+    active = np.arange(len(cells))
+    for nid in T.canonical_order:
+        o = T.neighbors[nid]
+        if T.is_primary(nid):
+            k = int(np.nonzero(o)[0][0])
+            ring = abs(int(o[k]))
+            t = ring - 0.5 + (a[active, k] if o[k] < 0 else -a[active, k])
+            keep = search.fn[active] > search.metric.from_chebyshev(t * size[active])
+            active = active[keep]
+            if not len(active):
+                break
+        real = _to_real(o, perm[active], signs[active])
+        bits = (_child_bits(T.depth_orders[nid], perm[active], signs[active])
+                if search.grid.depth else _no_children(len(active), len(o)))
+        search.visit_neighbor(active, cells[active] + real, level[active], bits)
+    return a
+
+
+def _neighborhood_worley(search: Search, cells, level, u):
+    T = tables(search.q.shape[1])
+    size = np.ldexp(1.0, -level)
+    everyone = np.arange(len(cells))
+    for nid in T.worley_order:
+        o = T.neighbors[nid]
+        gap = np.where(o > 0, o - u, np.where(o < 0, u - o - 1, 0.0)).max(axis=1)
+        bound = search.metric.from_chebyshev(gap * size)
+        idx = everyone[search.fn > bound]
+        bits = _identity_child_bits(len(idx), len(o))
+        search.visit_neighbor(idx, cells[idx] + o, level[idx], bits)
+    return _canonical_frame(u)[2]
+
+
+def _ring_offsets(d: int, r: int) -> np.ndarray:
+    return np.array([o for o in itertools.product(range(-r, r + 1), repeat=d)
+                     if max(abs(c) for c in o) == r], dtype=np.int64).reshape(-1, d)
+
+
+def _extend(search: Search, level, a) -> None:
+    """Exactness search over rings of level-0 cells (module doc, step 3)."""
+    d = search.q.shape[1]
+    size = np.ldexp(1.0, -level)
+    outside = np.minimum(1.5 - a[:, -1], 2.5 - a[:, 0]) * size
+    idx = np.nonzero(search.fn > search.metric.from_chebyshev(outside))[0]
+    if not len(idx):
+        return
+    q = search.q[idx]
+    c0 = np.floor(q).astype(np.int64)
+    u0 = q - c0
+    m0 = np.minimum(u0, 1.0 - u0).min(axis=1)
+    visited_here = level[idx] == 0  # their radius-2 neighborhood was level-0 cells
+    for r in range(search.metric.ring_limit(d) + 1):
+        if r >= 1:
+            keep = search.fn[idx] > search.metric.from_chebyshev(r - 1 + m0)
+            idx, c0, m0, visited_here = idx[keep], c0[keep], m0[keep], visited_here[keep]
+        if not len(idx):
+            return
+        for o in _ring_offsets(d, r):
+            corner = all(abs(c) == 2 for c in o)
+            todo = ~visited_here if (r <= 2 and not corner) else np.ones(len(idx), bool)
+            cells = c0 + o
+            todo &= search.box_value(idx, cells, np.zeros(len(idx), np.int64)) < search.fn[idx]
+            rows = np.nonzero(todo)[0]
+            search.visit_cell(idx[rows], cells[rows], np.zeros(len(rows), np.int64),
+                              _identity_child_bits(len(rows), d))
+
+
+def search(q: np.ndarray, s: Settings, *, exact: bool = True) -> Search:
+    """Run the traversal of settings s (already sanitised) for query points q (m, d)."""
+    grid, metric = Grid(s), Metric(s.metric, s.exponent)
+    result = Search(q, n_searched(s.feature), grid, metric)
+    cells, level = grid.locate(q)
+    u = np.ldexp(q, level[:, None]) - cells
+    everyone = np.arange(len(q))
+    result.candidate(everyone, cells, level)
+    neighborhood = _neighborhood_worley if s.traversal == 1 else _neighborhood_optimal
+    a = neighborhood(result, cells, level, u)
+    if exact:
+        _extend(result, level, a)
+    return result
+
+
+def outputs(found: Search, s: Settings, slot_cells=None, slot_levels=None) -> dict:
+    """Shader outputs from the n best of a search (or from given leaves per query)."""
+    metric, grid = found.metric, found.grid
+    dist = metric.distance(found.best)
+    if s.feature == F2_MINUS_F1:
+        distance, slot = dist[:, 1] - dist[:, 0], 0
+    else:
+        distance, slot = dist[:, -1], -1
+    cells = found.cells[:, slot] if slot_cells is None else slot_cells
+    level = found.levels[:, slot] if slot_levels is None else slot_levels
+    point = grid.points(cells, level) * grid.inv_scale
+    color = np.stack(hashes.cell_units(grid.kind, list(cells.T), level, s.seed,
+                                       hashes.SALT_COLOR)[:3], axis=1)
+    rand = hashes.cell_units(grid.kind, list(cells.T), level, s.seed, hashes.SALT_RANDOM)[0]
+    d = s.dimensions
+    position = np.zeros((len(cells), 3))
+    position[:, : min(d, 3)] = point[:, : min(d, 3)]
+    w = point[:, 3] if d == 4 else np.zeros(len(cells))
+    return {"distance": distance, "color": color, "position": position, "w": w,
+            "random": rand}
+
+
+def evaluate(vectors, w, settings: Settings, *, exact: bool = True) -> dict:
+    """Shader outputs for Vector inputs (N, 3) and W inputs (N,), like the OSL node."""
+    s = sanitize(settings)
+    q = query_points(vectors, w, s)
+    return outputs(search(q, s, exact=exact), s)
