@@ -1,0 +1,90 @@
+"""The layout of the paper's Figure 1 and its composition with OpenImageIO's oiiotool.
+
+No bpy here: the figure is composed in a separate process (``oiiotool``), so pip's
+OpenImageIO never meets the one bundled with bpy (see shared/NOTES.md).
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+SCENES = ("rock", "flake")          # figure rows
+VARIANTS = ("uniform", "adaptive")  # figure columns
+GRID_WORDS = {"uniform": "uniform", "adaptive": "non-uniform"}
+
+
+def caption(scene: str, variant: str) -> str:
+    """'(a) Rock, uniform cellular noise', lettered row by row like the paper."""
+    letter = "abcd"[SCENES.index(scene) * len(VARIANTS) + VARIANTS.index(variant)]
+    return f"({letter}) {scene.capitalize()}, {GRID_WORDS[variant]} cellular noise"
+
+
+def image_name(scene: str, variant: str) -> str:
+    return f"{scene}_{variant}.png"
+
+
+class ToolMissing(RuntimeError):
+    pass
+
+
+def find_oiio_tool(name: str) -> str:
+    """``oiiotool``/``idiff`` from pip's openimageio: $CELLULAR_OIIO_BIN, beside this
+    Python, the project's .venv (the bpy 4.5 venv and a real Blender have none), PATH."""
+    folders = [os.environ.get("CELLULAR_OIIO_BIN"), Path(sys.executable).parent,
+               REPO / ".venv" / "bin"]
+    for folder in filter(None, folders):
+        candidate = Path(folder) / name
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return str(candidate)
+    found = shutil.which(name)
+    if found:
+        return found
+    raise ToolMissing(f"{name} (OpenImageIO) not found: run `make venv` (it installs "
+                      f"openimageio into .venv), `pip install openimageio`, or set "
+                      f"CELLULAR_OIIO_BIN to the folder holding {name}")
+
+
+def oiiotool(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([find_oiio_tool("oiiotool"), *args], capture_output=True, text=True)
+
+
+def image_size(path: Path) -> tuple[int, int]:
+    result = oiiotool("--info", str(path))
+    match = re.search(r"(\d+)\s*x\s*(\d+)", result.stdout)
+    if result.returncode != 0 or not match:
+        raise RuntimeError(f"cannot read the size of {path}: {result.stderr or result.stdout}")
+    return int(match.group(1)), int(match.group(2))
+
+
+def tile_args(path: Path, text: str, size: tuple[int, int]) -> list[str]:
+    """oiiotool arguments that push one image grown by a white caption strip below it."""
+    width, height = size
+    strip = max(18, width // 14)
+    return [str(path), "--ch", "R,G,B", "--crop", f"{width}x{height + strip}+0+0",
+            "--fullpixels", "--fill:color=1,1,1", f"{width}x{strip}+0+{height}",
+            f"--text:x={strip // 3}:y={height + int(strip * 0.7)}:size={int(strip * 0.5)}"
+            ":color=0,0,0", text]
+
+
+def compose_figure(images: dict[tuple[str, str], Path], out: Path) -> Path:
+    """Write the 2x2 figure (rows: scenes, columns: variants) with captions to ``out``."""
+    missing = [f"{s}_{v}" for s in SCENES for v in VARIANTS if (s, v) not in images]
+    if missing:
+        raise ValueError(f"the figure needs all four images; missing {missing}")
+    size = image_size(images[SCENES[0], VARIANTS[0]])
+    args = []
+    for scene in SCENES:
+        for variant in VARIANTS:
+            args += tile_args(images[scene, variant], caption(scene, variant), size)
+    pad = max(4, size[0] // 64)
+    args += [f"--mosaic:pad={pad}", f"{len(VARIANTS)}x{len(SCENES)}", "-o", str(out)]
+    result = oiiotool(*args)
+    if result.returncode != 0 or not out.is_file():
+        raise RuntimeError(f"oiiotool could not compose {out}:\n{result.stderr}{result.stdout}")
+    return out

@@ -1,0 +1,393 @@
+"""The two showcase scenes of the paper's Figure 1, built by Python from an empty file.
+
+* rock: a displaced, subdivided boulder whose mineral grains (F1 at three octaves) and
+  cracks (F2-F1 at two octaves) drive its colour, roughness and bump;
+* flake: a curved metallic-paint panel whose small cells tilt each flake's normal and
+  tint it, under a glossy clear coat.
+
+Each scene has a uniform and an adaptive variant that differ only in the Grid setting of
+every Cellular Noise node (camera, light and materials are shared). Needs bpy; the node
+comes from the repository's add-on package (``addon.new_node``), which builds a plain
+node group around an internal OSL Script node, so saved files render without the add-on.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import bmesh
+import bpy
+from mathutils import Vector
+
+import addon
+from renders.figure import SCENES, VARIANTS
+
+# Settings of the adaptive grid, shared by both scenes.
+ADAPTIVE_INPUTS = {"Max Depth": 2, "Split Probability": 0.5, "Density Offset": 1.0}
+
+
+# --- Cellular Noise and small node helpers ----------------------------------------------
+
+@dataclass
+class Nodes:
+    """A material's node tree with the variant's grid and a counter for per-node seeds."""
+    tree: bpy.types.NodeTree
+    grid: str
+    seed: int
+    count: int = 0
+
+    def new(self, kind: str, **inputs):
+        node = self.tree.nodes.new(kind)
+        set_inputs(node, inputs)
+        return node
+
+    def link(self, output, input_socket):
+        self.tree.links.new(output, input_socket)
+
+    def cellular(self, feature: str, vector, scale: float, **inputs):
+        """A Cellular Noise node on this variant's grid; each node gets its own seed."""
+        node = addon.new_node(self.tree, feature=feature, grid=self.grid)
+        values = {"Scale": scale, "Seed": self.seed + 17 * self.count, **inputs}
+        if self.grid == "ADAPTIVE":
+            values = {**ADAPTIVE_INPUTS, **values}
+        set_inputs(node, values)
+        self.link(vector, node.inputs["Vector"])
+        self.count += 1
+        return node
+
+    def math(self, operation: str, a, b=None):
+        """A Math node; ``a``/``b`` are sockets or numbers. Returns its output socket."""
+        return self.operation("ShaderNodeMath", operation, a, b).outputs[0]
+
+    def vector_math(self, operation: str, a, b=None):
+        """A Vector Math node; ``b`` may be a number for SCALE. Returns its vector output."""
+        node = self.operation("ShaderNodeVectorMath", operation, a)
+        if b is not None:
+            second = node.inputs["Scale"] if operation == "SCALE" else node.inputs[1]
+            self.feed(second, b)
+        return node.outputs["Vector"]
+
+    def operation(self, kind: str, operation: str, *values):
+        node = self.new(kind)
+        node.operation = operation
+        for socket, value in zip(node.inputs, values):
+            self.feed(socket, value)
+        return node
+
+    def map_range(self, value, from_min, from_max, to_min=0.0, to_max=1.0):
+        node = self.new("ShaderNodeMapRange", **{"From Min": from_min, "From Max": from_max,
+                                                 "To Min": to_min, "To Max": to_max})
+        node.clamp = True
+        self.link(value, node.inputs["Value"])
+        return node.outputs["Result"]
+
+    def mix_color(self, blend: str, factor, a, b):
+        """A colour Mix node (ShaderNodeMix, RGBA) with sockets or constants."""
+        node = self.new("ShaderNodeMix")
+        node.data_type = "RGBA"
+        node.blend_type = blend
+        for name, value in (("Factor", factor), ("A", a), ("B", b)):
+            socket = next(s for s in node.inputs if s.name == name and s.enabled)
+            self.feed(socket, value)
+        return next(s for s in node.outputs if s.name == "Result" and s.enabled)
+
+    def color_ramp(self, factor, stops):
+        node = self.new("ShaderNodeValToRGB")
+        elements = node.color_ramp.elements
+        while len(elements) < len(stops):
+            elements.new(0.5)
+        for element, (position, color) in zip(elements, stops):
+            element.position = position
+            element.color = (*color, 1.0)
+        self.link(factor, node.inputs["Fac"])
+        return node.outputs["Color"]
+
+    def feed(self, socket, value):
+        if value is None:
+            return
+        if isinstance(value, bpy.types.NodeSocket):
+            self.link(value, socket)
+        else:
+            socket.default_value = value
+
+
+def set_inputs(node, values: dict):
+    for name, value in values.items():
+        node.inputs[name].default_value = value
+
+
+def principled(nodes: Nodes, **inputs):
+    """A Principled BSDF wired to the material output; inputs are sockets or constants."""
+    bsdf = nodes.new("ShaderNodeBsdfPrincipled")
+    for name, value in inputs.items():
+        nodes.feed(bsdf.inputs[name], value)
+    output = nodes.new("ShaderNodeOutputMaterial")
+    nodes.link(bsdf.outputs["BSDF"], output.inputs["Surface"])
+    return bsdf
+
+
+def new_material(name: str, grid: str, seed: int) -> tuple[bpy.types.Material, Nodes]:
+    material = bpy.data.materials.new(name)
+    if hasattr(material, "use_nodes") and not material.node_tree:
+        material.use_nodes = True  # Blender 4.5; new materials already have a tree in 5.x
+    material.node_tree.nodes.clear()
+    return material, Nodes(material.node_tree, grid, seed)
+
+
+def object_coordinates(nodes: Nodes):
+    return nodes.new("ShaderNodeTexCoord").outputs["Object"]
+
+
+# --- rock -------------------------------------------------------------------------------
+
+MINERAL_PALETTE = [  # granite: dark biotite, grey quartz, pink and white feldspar
+    (0.00, (0.02, 0.018, 0.017)), (0.30, (0.16, 0.155, 0.15)),
+    (0.60, (0.36, 0.18, 0.12)), (0.85, (0.55, 0.52, 0.48))]
+GRAIN_SCALES = (4.0, 9.0, 21.0)   # three octaves of mineral grains (F1)
+CRACK_SCALES = (2.5, 6.0)         # two octaves of cracks (F2-F1)
+
+
+def rock_material(grid: str, seed: int) -> bpy.types.Material:
+    material, nodes = new_material("Rock", grid, seed)
+    coords = object_coordinates(nodes)
+    grains = [nodes.cellular("F1", coords, scale) for scale in GRAIN_SCALES]
+    cracks = [nodes.cellular("F2_F1", coords, scale) for scale in CRACK_SCALES]
+    crack = crack_mask(nodes, cracks)
+    color = mineral_color(nodes, grains, crack)
+    roughness = nodes.math("MAXIMUM", nodes.map_range(grains[1].outputs["Random"], 0, 1, 0.35, 0.8),
+                           crack)
+    bump = nodes.new("ShaderNodeBump", Strength=0.6, Distance=0.03)
+    nodes.link(rock_height(nodes, grains, crack), bump.inputs["Height"])
+    principled(nodes, **{"Base Color": color, "Roughness": roughness,
+                         "Normal": bump.outputs["Normal"]})
+    return material
+
+
+def crack_mask(nodes: Nodes, cracks) -> bpy.types.NodeSocket:
+    """1 on the thin borders between cells (small F2-F1), 0 inside; octaves combined."""
+    masks = [nodes.map_range(c.outputs["Distance"], 0.0, 0.05 + 0.02 * i, 1.0, 0.0)
+             for i, c in enumerate(cracks)]
+    return nodes.math("MAXIMUM", masks[0], nodes.math("MULTIPLY", masks[1], 0.6))
+
+
+def mineral_color(nodes: Nodes, grains, crack):
+    """Each coarse grain picks a mineral; finer octaves vary it; cracks darken it."""
+    base = nodes.color_ramp(grains[0].outputs["Random"], MINERAL_PALETTE)
+    speckle = nodes.color_ramp(grains[1].outputs["Random"], MINERAL_PALETTE)
+    color = nodes.mix_color("MIX", 0.3, base, speckle)
+    fine = nodes.map_range(grains[2].outputs["Random"], 0, 1, 0.75, 1.1)
+    color = nodes.mix_color("MULTIPLY", 1.0, color, fine)
+    return nodes.mix_color("MIX", crack, color, (0.02, 0.018, 0.016, 1.0))
+
+
+def rock_height(nodes: Nodes, grains, crack):
+    """Grains bulge (1 - F1 at falling amplitudes) and cracks cut grooves."""
+    height = None
+    for octave, grain in enumerate(grains):
+        bulge = nodes.math("MULTIPLY", nodes.math("SUBTRACT", 1.0, grain.outputs["Distance"]),
+                           0.5 ** octave)
+        height = bulge if height is None else nodes.math("ADD", height, bulge)
+    return nodes.math("SUBTRACT", height, nodes.math("MULTIPLY", crack, 0.8))
+
+
+def rock_object(material) -> bpy.types.Object:
+    """An icosphere flattened and displaced by a cloud texture, subdivided smooth."""
+    mesh = bpy.data.meshes.new("Rock")
+    bm = bmesh.new()
+    bmesh.ops.create_icosphere(bm, subdivisions=5, radius=1.0)
+    bm.to_mesh(mesh)
+    bm.free()
+    rock = new_object("Rock", mesh, material, location=(0, 0, 0.55), scale=(1.25, 1.0, 0.7))
+    texture = bpy.data.textures.new("RockShape", type="CLOUDS")
+    texture.noise_scale = 0.7
+    texture.noise_depth = 4
+    displace = rock.modifiers.new("Displace", "DISPLACE")
+    displace.texture = texture
+    displace.texture_coords = "LOCAL"
+    displace.strength = 0.45
+    displace.mid_level = 0.5
+    rock.modifiers.new("Smooth", "SUBSURF").levels = 1
+    return rock
+
+
+# --- flake ------------------------------------------------------------------------------
+
+PAINT_COLOR = (0.35, 0.02, 0.015, 1.0)   # deep red metallic
+FLAKE_SCALE = 45.0                       # cells per metre of the panel
+FLAKE_TILT = 0.35                        # how far a flake's normal leans
+
+
+def flake_material(grid: str, seed: int) -> bpy.types.Material:
+    material, nodes = new_material("Flake", grid, seed)
+    flakes = nodes.cellular("F1", object_coordinates(nodes), FLAKE_SCALE)
+    principled(nodes, **{"Base Color": flake_tint(nodes, flakes), "Metallic": 1.0,
+                         "Roughness": 0.3, "Normal": flake_normal(nodes, flakes),
+                         "Coat Weight": 1.0, "Coat Roughness": 0.02, "Coat IOR": 1.5})
+    return material
+
+
+def flake_normal(nodes: Nodes, flakes):
+    """The surface normal leaned towards the flake's random direction (Color - 0.5)."""
+    centred = nodes.vector_math("SUBTRACT", flakes.outputs["Color"], (0.5, 0.5, 0.5))
+    lean = nodes.vector_math("SCALE", centred, 2.0 * FLAKE_TILT)
+    normal = nodes.new("ShaderNodeNewGeometry").outputs["Normal"]
+    return nodes.vector_math("NORMALIZE", nodes.vector_math("ADD", normal, lean))
+
+
+def flake_tint(nodes: Nodes, flakes):
+    """Each flake shifts the paint's hue and brightness a little."""
+    tint = nodes.new("ShaderNodeHueSaturation", Color=PAINT_COLOR)
+    nodes.link(nodes.map_range(flakes.outputs["Random"], 0, 1, 0.47, 0.53), tint.inputs["Hue"])
+    nodes.link(nodes.map_range(flakes.outputs["Random"], 0, 1, 0.5, 1.4), tint.inputs["Value"])
+    return tint.outputs["Color"]
+
+
+def flake_object(material) -> bpy.types.Object:
+    """A curved panel: a quarter cylinder seen from outside, smooth shaded."""
+    radius, angle, height, segments = 1.4, math.radians(110), 1.5, 96
+    verts = []
+    for i in range(segments + 1):
+        a = -angle / 2 + angle * i / segments
+        verts += [(radius * math.sin(a), -radius * math.cos(a), z) for z in (0.0, height)]
+    faces = [(2 * i, 2 * i + 2, 2 * i + 3, 2 * i + 1) for i in range(segments)]
+    mesh = bpy.data.meshes.new("Panel")
+    mesh.from_pydata(verts, [], faces)
+    return new_object("Panel", mesh, material, location=(0, 0.9, 0.05))
+
+
+# --- shared stage: ground, sky, sun, camera, render settings ----------------------------
+
+@dataclass(frozen=True)
+class SceneSpec:
+    material: Callable[[str, int], bpy.types.Material]
+    subject: Callable[[bpy.types.Material], bpy.types.Object]
+    camera_location: tuple[float, float, float]
+    camera_target: tuple[float, float, float]
+    focal_length: float
+
+
+SPECS = {
+    "rock": SceneSpec(rock_material, rock_object, (3.2, -3.6, 2.1), (0, 0, 0.45), 55.0),
+    "flake": SceneSpec(flake_material, flake_object, (2.4, -4.6, 2.2), (0, 0.4, 0.7), 50.0),
+}
+
+
+def build(scene_name: str, variant: str, seed: int = 0) -> bpy.types.Scene:
+    """Empty the file and build ``scene_name`` ('rock' | 'flake') in ``variant``."""
+    if scene_name not in SPECS or variant not in VARIANTS:
+        raise ValueError(f"unknown scene/variant {scene_name!r}/{variant!r}: "
+                         f"scenes {SCENES}, variants {VARIANTS}")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.name = f"{scene_name}_{variant}"
+    spec = SPECS[scene_name]
+    grid = "ADAPTIVE" if variant == "adaptive" else "UNIFORM"
+    spec.subject(spec.material(grid, seed))
+    add_ground()
+    add_sky(scene)
+    add_sun()
+    add_camera(scene, spec)
+    return scene
+
+
+def new_object(name, mesh, material, location=(0, 0, 0), scale=(1, 1, 1)):
+    mesh.materials.append(material)
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    obj.scale = scale
+    bpy.context.scene.collection.objects.link(obj)
+    for polygon in mesh.polygons:
+        polygon.use_smooth = True
+    return obj
+
+
+def add_ground():
+    mesh = bpy.data.meshes.new("Ground")
+    size = 30.0
+    mesh.from_pydata([(-size, -size, 0), (size, -size, 0), (size, size, 0), (-size, size, 0)],
+                     [], [(0, 1, 2, 3)])
+    material, nodes = new_material("Ground", "UNIFORM", 0)
+    principled(nodes, **{"Base Color": (0.09, 0.085, 0.08, 1.0), "Roughness": 0.9})
+    new_object("Ground", mesh, material)
+
+
+def sky_type() -> str:
+    """A physical sky both versions have: Nishita (4.5) or its successors (5.x)."""
+    available = [item.identifier for item in
+                 bpy.types.ShaderNodeTexSky.bl_rna.properties["sky_type"].enum_items]
+    for name in ("NISHITA", "MULTIPLE_SCATTERING", "SINGLE_SCATTERING", "HOSEK_WILKIE"):
+        if name in available:
+            return name
+    return available[0]
+
+
+SUN_ELEVATION = math.radians(35)
+SUN_AZIMUTH = math.radians(-40)
+
+
+def add_sky(scene):
+    world = bpy.data.worlds.new("Sky")
+    scene.world = world
+    if hasattr(world, "use_nodes") and not world.node_tree:
+        world.use_nodes = True
+    tree = world.node_tree
+    tree.nodes.clear()
+    sky = tree.nodes.new("ShaderNodeTexSky")
+    sky.sky_type = sky_type()
+    for name, value in (("sun_disc", False), ("sun_elevation", SUN_ELEVATION),
+                        ("sun_rotation", SUN_AZIMUTH)):
+        if hasattr(sky, name):
+            setattr(sky, name, value)
+    background = tree.nodes.new("ShaderNodeBackground")
+    background.inputs["Strength"].default_value = 0.06
+    output = tree.nodes.new("ShaderNodeOutputWorld")
+    tree.links.new(sky.outputs["Color"], background.inputs["Color"])
+    tree.links.new(background.outputs["Background"], output.inputs["Surface"])
+
+
+def add_sun():
+    sun = bpy.data.lights.new("Sun", "SUN")
+    sun.energy = 4.5
+    sun.angle = math.radians(1.5)
+    sun.color = (1.0, 0.95, 0.88)
+    obj = bpy.data.objects.new("Sun", sun)
+    obj.rotation_euler = (math.pi / 2 - SUN_ELEVATION, 0.0, SUN_AZIMUTH + math.pi / 2)
+    bpy.context.scene.collection.objects.link(obj)
+
+
+def add_camera(scene, spec: SceneSpec):
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    camera.data.lens = spec.focal_length
+    camera.location = spec.camera_location
+    direction = Vector(spec.camera_target) - Vector(spec.camera_location)
+    camera.rotation_euler = direction.to_track_quat("-Z", "Y").to_euler()
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+
+
+def configure_render(scene, width: int, height: int, samples: int):
+    """Cycles on the CPU with OSL, fixed sampling seed, no denoising, AgX (or Filmic)."""
+    scene.render.engine = "CYCLES"
+    cycles = scene.cycles
+    cycles.device = "CPU"
+    cycles.shading_system = True
+    cycles.samples = samples
+    cycles.seed = 0
+    cycles.use_animated_seed = False
+    cycles.use_adaptive_sampling = False
+    cycles.use_denoising = False
+    cycles.max_bounces = 4
+    scene.render.resolution_x = width
+    scene.render.resolution_y = height
+    scene.render.resolution_percentage = 100
+    transforms = [i.identifier for i in
+                  scene.view_settings.bl_rna.properties["view_transform"].enum_items]
+    scene.view_settings.view_transform = "AgX" if "AgX" in transforms else "Filmic"
+    scene.view_settings.look = "None"
+    settings = scene.render.image_settings
+    if hasattr(settings, "media_type"):
+        settings.media_type = "IMAGE"  # Blender 5: before file_format
+    settings.file_format = "PNG"
+    settings.color_mode = "RGB"
+    settings.color_depth = "8"
