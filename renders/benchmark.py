@@ -26,11 +26,11 @@ from renders.bench import configs as C  # noqa: E402
 from renders.bench import report  # noqa: E402
 
 WORKLOADS = {
-    "full": dict(resolution=512, samples=4, nodes=16, rounds=5, compile_rounds=1,
-                 compile_resolution=16, scene_resolution=(480, 270),
-                 scene_samples={"rock": 4, "flake": 1}, scene_rounds=3, scene_renders=1),
-    "quick": dict(resolution=16, samples=1, nodes=2, rounds=1, compile_rounds=1,
-                  compile_resolution=8, scene_resolution=(16, 9),
+    # 8 nodes, not 16: compile + JIT grows with the node count (a 4D node costs seconds)
+    # and the whole run must stay within ~20 minutes on a 2-core machine.
+    "full": dict(resolution=724, samples=4, nodes=8, rounds=3, scene_resolution=(480, 270),
+                 scene_samples={"rock": 4, "flake": 1}, scene_rounds=2, scene_renders=2),
+    "quick": dict(resolution=16, samples=1, nodes=1, rounds=1, scene_resolution=(16, 9),
                   scene_samples={"rock": 1, "flake": 1}, scene_rounds=1, scene_renders=1),
 }
 WORKER_CODE = """
@@ -45,10 +45,11 @@ def parse_args(argv=None):
     ap.add_argument("--quick", action="store_true", help="tiny workload: checks only that "
                     "every configuration renders and the tables print")
     ap.add_argument("--json", action="store_true", help="print JSON instead of markdown")
+    ap.add_argument("--save", type=Path, metavar="FILE", help="also write the JSON to FILE")
     ap.add_argument("--only", action="append", default=[], metavar="TEXT",
                     help="keep configurations whose name contains TEXT (repeatable); "
                     "the empty shaders and the baselines of those kept always run")
-    for key in ("resolution", "samples", "nodes", "rounds", "compile_rounds"):
+    for key in ("resolution", "samples", "nodes", "rounds", "scene_rounds"):
         ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
     ap.add_argument("--cellular-osl", type=Path, help="benchmark this Cellular Noise "
                     "source instead of osl/cellular_noise.osl (for experiments)")
@@ -137,7 +138,7 @@ def describe(spec: dict, blender: str) -> str:
             f"render; persistent data, warm-up render, median of {spec['rounds']} interleaved "
             f"rounds (SVM rows in a second process); net = minus the empty shader (same graph, no "
             f"noise) of the same process; "
-            f"compile+JIT = a {spec['compile_resolution']}² first render without persistent data.")
+            f"compile+JIT = first render of the configuration minus its median.")
 
 
 def scenes_available() -> bool:
@@ -159,18 +160,20 @@ def main(argv=None) -> int:
     scene_rows = report.scene_rows([c for c in chosen if c["kind"] == "scene"], scene_results)
     checks = report.targets(table_rows)
     about = describe(spec, out["blender"])
+    payload = dict(about=about, workload={k: v for k, v in spec.items() if k != "configs"},
+                   blender=out["blender"], machine=machine(), rows=table_rows,
+                   scenes=scene_rows, scenes_note=scene_note, targets=checks)
+    if args.save:
+        args.save.write_text(json.dumps(payload, indent=1))
     if args.json:
-        print(json.dumps(dict(about=about, workload={k: v for k, v in spec.items()
-                                                     if k != "configs"},
-                              blender=out["blender"], machine=machine(), rows=table_rows,
-                              scenes=scene_rows, scenes_note=scene_note, targets=checks),
-                         indent=1))
+        print(json.dumps(payload, indent=1))
         return 0
     print("\n\n".join([about, report.main_table(table_rows), report.scaling_tables(table_rows),
                        "Targets (issue 6), net times, same run:\n" + report.targets_text(checks),
                        "Production scenes (paper Table 2 style): " + scene_note,
                        report.scene_table(scene_rows) if scene_rows else ""]))
     return 0
+
 
 if __name__ == "__main__":
     sys.exit(main())

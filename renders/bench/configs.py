@@ -63,7 +63,7 @@ def noise_configs() -> list[dict]:
     for traversal in TRAVERSALS:
         out += [cellular(d, f, traversal) for d in dims_all for f in feats_all]
     out += [cellular(3, f, t, "MCG") for t in TRAVERSALS for f in feats_all]
-    out += [cellular(d, 0, "optimal", "MCG") for d in (2, 4)]
+    out += [cellular(2, 0, "optimal", "MCG")]  # (4D: a JIT of seconds per node, skipped)
     out += [cellular(3, 0, t, depth=k) for t in TRAVERSALS for k in DEPTHS]
     out += [blender(d, f, s) for s in ("osl", "svm") for d in dims_all for f in BLENDER_FEATURES]
     out += [materialx(d, f) for d in MATERIALX_DIMS for f in MATERIALX_FEATURES]

@@ -26,7 +26,7 @@ def rows(configs: list[dict], results: dict, queries: int) -> list[dict]:
         empty = medians.get(C.empty_name(cfg["system"]), 0.0)
         net = medians[name] - empty
         out.append(dict(cfg, median_s=medians[name], net_s=net,
-                        first_render_s=statistics.median(results[name]["first"]),
+                        compile_s=statistics.median(results[name]["first"]) - medians[name],
                         ns_per_query=net / queries * 1e9, times_s=results[name]["times"]))
     by_name = {r["name"]: r for r in out}
     for row in out:
@@ -54,9 +54,9 @@ def markdown_table(header: list[str], body: list[list[str]]) -> str:
 
 
 def main_table(table_rows: list[dict]) -> str:
-    header = ["Configuration", "compile+JIT s (first render)", "shading s (median)",
+    header = ["Configuration", "compile+JIT s", "shading s (median)",
               "net s", "ns/query", "÷ Worley order", "÷ Blender Voronoi OSL"]
-    body = [[r["name"], _fmt(r["first_render_s"]), _fmt(r["median_s"], 3), _fmt(r["net_s"], 3),
+    body = [[r["name"], _fmt(r["compile_s"]), _fmt(r["median_s"], 3), _fmt(r["net_s"], 3),
              _fmt(r["ns_per_query"], 1), _fmt(r["vs_worley"]), _fmt(r["vs_blender_osl"])]
             for r in table_rows]
     return markdown_table(header, body)
@@ -141,6 +141,6 @@ def scene_rows(scene_cfgs: list[dict], results: dict) -> list[dict]:
 def scene_table(table_rows: list[dict]) -> str:
     header = ["Scene configuration", "first render s", "render s (median)",
               "÷ uniform grid, Worley order"]
-    body = [[r["name"], _fmt(r["first_render_s"]), _fmt(r["median_s"], 3), _fmt(r["vs_worley"])]
+    body = [[r["name"], _fmt(r["compile_s"]), _fmt(r["median_s"], 3), _fmt(r["vs_worley"])]
             for r in table_rows]
     return markdown_table(header, body)
