@@ -23,8 +23,15 @@ from .node_group import (  # noqa: F401  (the public API)
 from .settings import MENU_SETTINGS  # noqa: F401
 
 
+_registered = False
+
+
+def is_registered() -> bool:
+    return _registered
+
 
 def register():
+    global _registered
     import bpy
     from . import handlers, ui
     for cls in ui.CLASSES:
@@ -33,9 +40,11 @@ def register():
     bpy.types.NODE_MT_category_shader_texture.append(ui.draw_add_menu_entry)
     bpy.types.NODE_HT_header.append(ui.draw_header_warning)
     handlers.register_handlers()
+    _registered = True
 
 
 def unregister():
+    global _registered
     import bpy
     from . import handlers, ui
     handlers.unregister_handlers()
@@ -44,3 +53,4 @@ def unregister():
     ui.unregister_dropdowns()
     for cls in reversed(ui.CLASSES):
         bpy.utils.unregister_class(cls)
+    _registered = False

@@ -67,7 +67,10 @@ def tree_problems(tree) -> list[tuple[str, str]]:
     if text is None:
         problems.append(("ERROR", "The embedded shader text is missing: click Restore Shader"))
         return problems
-    if tree.get(ERROR_KEY):
+    if shader_source.PRAGMA_ONCE.search(text.as_string()):
+        problems.append(("ERROR", f"'{text.name}' contains '#pragma once': remove it, or Blender crashes "
+                                  "when the Script node compiles it"))
+    elif tree.get(ERROR_KEY):
         problems.append(("ERROR", f"Shader failed to compile: {tree[ERROR_KEY]}"))
     if shader_source.text_hash(text.as_string()) != tree.get(TEXT_HASH_KEY):
         problems.append(("WARNING", f"The shader text '{text.name}' was edited in this file; "

@@ -29,6 +29,8 @@ NODE_LABEL = "Cellular Noise"
 TREE_NAME = "Cellular Noise"
 TEXT_NAME = "cellular_noise.osl"
 SCRIPT_NODE_NAME = "Cellular Noise OSL"
+COORDINATES_NODE_NAME = "Cellular Noise Coordinates"
+COORDINATES_TEXT_NAME = "cellular_noise_coordinates.osl"
 ADVANCED_PANEL = "Advanced"
 VERSION_KEY = "cellular_noise_version"
 TEXT_HASH_KEY = "cellular_noise_text_hash"
@@ -59,7 +61,9 @@ def tree_version(tree) -> tuple[int, ...]:
 
 
 def script_node(tree):
-    return next((n for n in tree.nodes if n.bl_idname == "ShaderNodeScript"), None)
+    """The group's main Script node (the one running the shipped shader)."""
+    return next((n for n in tree.nodes if n.bl_idname == "ShaderNodeScript"
+                 and n.name != COORDINATES_NODE_NAME), None)
 
 
 def iter_user_trees():
@@ -156,7 +160,7 @@ def compile_script_node(node) -> tuple[bool, str]:
         return True, ""
     errors = [line.strip() for line in printed[0].splitlines() if "error" in line.lower()]
     # The compiler names a temporary copy; name the Text the user can open instead.
-    errors = [re.sub(r"\S+\.osl:", f"{text.name}:", line) for line in errors]
+    errors = [re.sub(r"^ERROR:\s*", "", re.sub(r"\S+\.osl:", f"{text.name}:", line)) for line in errors]
     errors += [msg for kind, msg in reports if "ERROR" in kind and "see console" not in msg]
     return False, "; ".join(errors) or "OSL compilation failed"
 
@@ -224,24 +228,26 @@ def build_internals(tree) -> tuple[bool, str]:
     Callers keep instance settings with ``_keep_settings`` because Menu Switch items
     get new identifiers when rebuilt.
     """
-    text = script_node(tree).script if script_node(tree) else None
-    tree.nodes.clear()
+    # The Script node stays: assigning its Text (or mode) makes Cycles compile at once,
+    # outside our error capture, and a '#pragma once' text would crash Blender there.
+    script = script_node(tree)
+    coordinates = tree.nodes.get(COORDINATES_NODE_NAME)
+    for node in [n for n in tree.nodes if n not in (script, coordinates)]:
+        tree.nodes.remove(node)
+    if script is None:
+        script = tree.nodes.new("ShaderNodeScript")
+    coordinates, coordinates_ok, coordinates_error = _coordinates_node(tree, coordinates)
+    generated = tree.nodes.new("ShaderNodeTexCoord")
+    generated.location = (-700, -450)
     group_in = tree.nodes.new("NodeGroupInput")
     group_in.location = (-700, 0)
     group_out = tree.nodes.new("NodeGroupOutput")
     group_out.location = (300, 0)
-    script = tree.nodes.new("ShaderNodeScript")
     script.name = script.label = SCRIPT_NODE_NAME
-    script.mode = "INTERNAL"
-    script.script = text
     script.width = 220
-    ok, message = compile_script_node(script)
-    tree[ERROR_KEY] = message
-    if not ok:
-        return False, message
-    links = tree.links
-    for value in VALUE_INPUTS:
-        links.new(_find(group_in.outputs, value.socket), script.inputs[value.script_input])
+    # Menu Switches first: they give the group's Menu sockets their items, which the
+    # instances' settings need even while the shader does not compile.
+    setting_sources = {}
     for row, setting in enumerate(MENU_SETTINGS):
         source = _find(group_in.outputs, setting.socket)
         if source.type == "MENU":
@@ -254,16 +260,49 @@ def build_internals(tree) -> tuple[bool, str]:
                 item = switch.enum_items.new(choice.label)
                 item.description = choice.description
                 switch.inputs[index + 1].default_value = choice.value
-            links.new(source, switch.inputs[0])
+            tree.links.new(source, switch.inputs[0])
             source = switch.outputs[0]
-        links.new(source, script.inputs[setting.script_input])
-    for name, osl_name, _type, _shown in OUTPUTS:
-        links.new(script.outputs[osl_name], _find(group_out.inputs, name))
+        setting_sources[setting.script_input] = source
+    ok, message = compile_script_node(script)
+    if ok and not coordinates_ok:
+        ok, message = False, coordinates_error
+    tree[ERROR_KEY] = message
+    if ok:
+        for value in VALUE_INPUTS:
+            if value.socket != "Vector":
+                tree.links.new(_find(group_in.outputs, value.socket), script.inputs[value.script_input])
+        # The Vector goes through the coordinates node, which falls back to Generated.
+        tree.links.new(_find(group_in.outputs, "Vector"), coordinates.inputs["Vector"])
+        tree.links.new(generated.outputs["Generated"], coordinates.inputs["Generated"])
+        tree.links.new(coordinates.outputs["Coordinates"], script.inputs["Vector"])
+        for script_input, source in setting_sources.items():
+            tree.links.new(source, script.inputs[script_input])
+        for name, osl_name, _type, _shown in OUTPUTS:
+            tree.links.new(script.outputs[osl_name], _find(group_out.inputs, name))
     for setting in MENU_SETTINGS:
         socket = _interface_socket(tree, setting.socket)
         if socket.socket_type == "NodeSocketMenu":
             socket.default_value = setting.choice(setting.default).label
-    return True, ""
+    return ok, message
+
+
+def _coordinates_node(tree, node):
+    """The small Script node choosing Vector or Generated; its OSL ships in addon/."""
+    source = (shader_source.PACKAGE_ROOT / "addon" / "generated_fallback.osl").read_text(encoding="utf-8")
+    text = node.script if node is not None else None
+    if text is None:
+        text = bpy.data.texts.get(COORDINATES_TEXT_NAME) or bpy.data.texts.new(COORDINATES_TEXT_NAME)
+    if text.as_string().rstrip() != source.rstrip():
+        text.from_string(source)
+    if node is None:
+        node = tree.nodes.new("ShaderNodeScript")
+        node.name = node.label = COORDINATES_NODE_NAME
+        node.location = (-350, -450)
+        node.mode = "INTERNAL"
+    if node.script != text:
+        node.script = text
+    ok, message = compile_script_node(node)
+    return node, ok, message
 
 
 def _instances(tree):
@@ -286,21 +325,26 @@ def _stamp(tree, source_text: str):
 def _shipped_text_into(tree) -> str:
     """Write the shipped shader into the tree's Text (made anew if it was deleted)."""
     source = shader_source.shader_text()
+    if shader_source.PRAGMA_ONCE.search(source):
+        raise ShaderCompileError(f"{shader_source.shader_path()} contains '#pragma once', which crashes "
+                                 "Cycles' OSL compiler")
     script = script_node(tree)
-    text = script.script if script is not None else None
+    if script is None:
+        script = tree.nodes.new("ShaderNodeScript")
+    text = script.script
     if text is None:
         text = bpy.data.texts.new(TEXT_NAME)
-        if script is None:
-            script = tree.nodes.new("ShaderNodeScript")
-        script.mode, script.script = "INTERNAL", text
-    text.from_string(source)
+    text.from_string(source)  # before the assignment below, which compiles it
+    if script.script != text or script.mode != "INTERNAL":
+        script.script = None
+        script.mode = "INTERNAL"
+        script.script = text
     return source
 
 
 def new_tree():
     """A new Cellular Noise group tree built from the shipped shader."""
     tree = bpy.data.node_groups.new(TREE_NAME, "ShaderNodeTree")
-    tree.nodes.new("ShaderNodeScript")
     source = _shipped_text_into(tree)
     _stamp(tree, source)
     ensure_interface(tree)

@@ -38,7 +38,8 @@ def find_blender_ext() -> Path:
 def check_build_paths(manifest: dict):
     """Every add-on module must be shipped: a module left out of [build] paths breaks installs."""
     listed = set(manifest["build"]["paths"])
-    needed = {p.relative_to(REPO).as_posix() for p in (REPO / "addon").glob("*.py")}
+    needed = {p.relative_to(REPO).as_posix() for pattern in ("*.py", "*.osl")
+              for p in (REPO / "addon").glob(pattern)}
     needed |= {"__init__.py", "osl/cellular_noise.osl"}
     missing = sorted(needed - listed)
     if missing:
