@@ -528,8 +528,32 @@ def compare(values: dict, settings: dict, ref: dict | None = None) -> Comparison
     return Comparison(settings, bad, ties, values, ref)
 
 
+# Reference results are cached here, keyed by the generator's sources, the settings and
+# the queries: the reference takes seconds per call in 4D, the render milliseconds.
+REFERENCE_CACHE = REPO / "tests" / "out" / "reference-cache"
+
+
+def _reference_key(values: dict, settings: dict) -> str:
+    import hashlib
+    digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
+    for source in sorted((REPO / "generator").glob("*.py")):
+        digest.update(source.read_bytes())
+    digest.update(values["Vector"].tobytes() + values["W"].tobytes())
+    return digest.hexdigest()[:32]
+
+
 def _reference_job(job):
-    return reference_outputs(*job)
+    values, settings = job
+    path = REFERENCE_CACHE / (_reference_key(values, settings) + ".npz")
+    if path.exists():
+        with np.load(path) as cached:
+            return dict(cached)
+    ref = reference_outputs(values, settings)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(f".{os.getpid()}.npz")
+    np.savez(partial, **ref)
+    os.replace(partial, path)
+    return ref
 
 
 def compare_all(result: ProbeResult, workers: int | None = None) -> list:

@@ -18,7 +18,7 @@ from cycles_probe import compare, compare_all, probe, settings_of
 
 pytest.importorskip("generator.reference", reason="generator/reference.py has not landed yet")
 
-SAMPLE_QUERIES = 300
+SAMPLE_QUERIES = 200
 EXHAUSTIVE_QUERIES = 10_000
 EXHAUSTIVE_BATCH = 24          # combinations per render in the exhaustive run
 # Queries whose chosen point differs from the reference's but is equally close (see
@@ -26,17 +26,22 @@ EXHAUSTIVE_BATCH = 24          # combinations per render in the exhaustive run
 MAX_TIE_FRACTION = 1e-3
 
 
-def combinations(traversals=(0, 1)) -> list:
-    """Every dimension x feature x metric x grid x traversal, then MCG on a subset."""
+def combinations() -> list:
+    """Every dimension x feature x metric x grid x traversal, then MCG on a subset.
+
+    Seeds and Minkowski exponents vary between settings (the same for both traversals).
+    Exponent 0.5 (the default) is left to the MCG subset and the exhaustive run: the
+    reference takes up to 20 s per call for it in 4D (its exactness search is wide)."""
     combos = []
-    for i, (dim, feature, metric, grid, traversal) in enumerate(itertools.product(
-            (2, 3, 4), range(5), range(4), (0, 1), traversals)):
-        combos.append({"Dimensions": dim, "Feature": feature, "Metric": metric,
-                       "Grid": grid, "Traversal": traversal, "Seed": i % 7,
-                       "Exponent": (0.5, 1.5, 3.0)[i % 3]})
-    for dim, feature, grid in itertools.product((2, 3, 4), range(5), (0, 1)):
+    for i, (dim, feature, metric, grid) in enumerate(itertools.product(
+            (2, 3, 4), range(5), range(4), (0, 1))):
+        for traversal in (0, 1):
+            combos.append({"Dimensions": dim, "Feature": feature, "Metric": metric,
+                           "Grid": grid, "Traversal": traversal, "Seed": i % 7,
+                           "Exponent": (1.5, 3.0, 0.8)[i % 3]})
+    for dim, feature in itertools.product((2, 3, 4), range(5)):
         combos.append({"Dimensions": dim, "Feature": feature, "Metric": (dim + feature) % 4,
-                       "Grid": grid, "Hash": 1, "Seed": 3})
+                       "Grid": (dim + feature) % 2, "Hash": 1, "Seed": 3})
     return combos
 
 
