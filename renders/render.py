@@ -15,6 +15,7 @@ import glob
 import os
 import re
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,8 +27,8 @@ if str(REPO) not in sys.path:
 from renders import figure  # noqa: E402  (after the path set-up above)
 
 DEFAULT_OUT = REPO / "renders" / "out"
-DEFAULT_RESOLUTION = "640x480"
-DEFAULT_SAMPLES = 24
+DEFAULT_RESOLUTION = "400x300"
+DEFAULT_SAMPLES = 12
 BLENDER_OPTIONS = {"-b", "--background", "-P", "--python"}
 
 
@@ -126,55 +127,80 @@ def import_bpy():
 
 
 class Progress:
-    """Prints 'sample k/n, elapsed, estimate' from Blender's render stats, at most every
-    few seconds. Blender 4.5 as a module deadlocks when a Python render_stats handler runs
-    during render(), so there Blender's own status lines show the samples instead."""
+    """Prints 'samples, elapsed, estimate' while Blender renders.
 
-    def __init__(self, label: str, every: float = 3.0):
+    Blender reports samples through render_stats rarely in background mode (sample 1,
+    then the last), so a heartbeat thread prints every few seconds, estimating the
+    samples done from the time the first sample took. Blender 4.5 as a module deadlocks
+    when a Python render_stats handler runs during render(), and holds Python's lock
+    while it renders: there Blender's own status lines ('Sample k/n') are the progress.
+    """
+
+    def __init__(self, label: str, every: float = 5.0):
         self.label, self.every = label, every
         self.start = time.monotonic()
-        self.first_sample = None
-        self.last_print = 0.0
+        self.total = 0
+        self.first_sample = None   # when sample 0 began (compile and set-up are done)
+        self.seconds_per_sample = None
+        self.done = threading.Event()
 
     def on_stats(self, stats, *_):
         match = re.search(r"Sample (\d+)/(\d+)", str(stats))
         if not match:
             return
-        done, total = int(match.group(1)), int(match.group(2))
+        sample, self.total = int(match.group(1)), int(match.group(2))
         now = time.monotonic()
-        if done == 0 or self.first_sample is None:
+        if self.first_sample is None:
             self.first_sample = now
-            return
-        if done < total and now - self.last_print < self.every:
-            return
-        self.last_print = now
-        rate = (now - self.first_sample) / done
-        print(f"  {self.label}: sample {done}/{total}, {now - self.start:.1f} s elapsed, "
-              f"about {rate * (total - done):.1f} s left", flush=True)
+        elif sample > 0 and self.seconds_per_sample is None:
+            self.seconds_per_sample = (now - self.first_sample) / sample
+
+    def line(self) -> str:
+        now = time.monotonic()
+        elapsed = f"{now - self.start:.0f} s elapsed"
+        if self.seconds_per_sample is None:
+            return f"  {self.label}: preparing (compiling shaders), {elapsed}"
+        spent = now - self.first_sample
+        samples = min(self.total, int(spent / self.seconds_per_sample))
+        left = max(0.0, self.total * self.seconds_per_sample - spent)
+        return (f"  {self.label}: about {samples}/{self.total} samples, {elapsed}, "
+                f"about {left:.0f} s left")
+
+    def heartbeat(self):
+        while not self.done.wait(self.every):
+            print(self.line(), flush=True)
+
+    def __enter__(self):
+        threading.Thread(target=self.heartbeat, daemon=True).start()
+        return self
+
+    def __exit__(self, *_):
+        self.done.set()
 
 
 def render_still(bpy, path: Path, label: str) -> float:
     """Render the current scene to ``path``; returns the seconds it took."""
     scene = bpy.context.scene
     scene.render.filepath = str(path)
-    progress = Progress(label)
     handlers = bpy.app.handlers.render_stats
     use_handler = bpy.app.version >= (5, 0, 0)
-    if use_handler:
-        handlers.append(progress.on_stats)
-    try:
-        bpy.ops.render.render(write_still=True)
-    finally:
+    with Progress(label) as progress:
         if use_handler:
-            handlers.remove(progress.on_stats)
+            handlers.append(progress.on_stats)
+        try:
+            bpy.ops.render.render(write_still=True)
+        finally:
+            if use_handler:
+                handlers.remove(progress.on_stats)
     if not path.is_file():
         raise RuntimeError(f"Blender wrote no image to {path}")
     return time.monotonic() - progress.start
 
 
 def save_blend(bpy, path: Path):
-    """Save the scene for a farm: its output path relative to the file (``//name.png``)."""
-    bpy.context.scene.render.filepath = "//" + path.with_suffix(".png").name
+    """Save the scene for a farm, its output beside the file: ``//<name>_####`` gives
+    <name>_0001.png for ``blender -b <name>.blend -f 1``."""
+    bpy.context.scene.render.filepath = f"//{path.stem}_####"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
 
 

@@ -381,6 +381,7 @@ def configure_render(scene, width: int, height: int, samples: int):
     scene.render.resolution_x = width
     scene.render.resolution_y = height
     scene.render.resolution_percentage = 100
+    scene.frame_start = scene.frame_end = scene.frame_current = 1  # a still: -a renders one
     transforms = [i.identifier for i in
                   scene.view_settings.bl_rna.properties["view_transform"].enum_items]
     scene.view_settings.view_transform = "AgX" if "AgX" in transforms else "Filmic"

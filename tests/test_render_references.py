@@ -76,15 +76,15 @@ def test_saved_blend_renders_the_same_without_the_addon(rendered, tmp_path):
     facts = run_bpy(f"""
         import sys
         bpy.ops.wm.open_mainfile(filepath={str(tmp_path / (name + '.blend'))!r})
-        bpy.ops.render.render(write_still=True)
+        bpy.ops.render.render(animation=True)  # as `blender -b file.blend -a` on a farm
         report({{"addon_modules": [m for m in sys.modules if m == "addon"
                                    or m.startswith("addon.") or "cellular" in m],
                 "addons": [a.module for a in bpy.context.preferences.addons],
                 "output": bpy.context.scene.render.filepath}})
     """)[0]
     assert facts["addon_modules"] == [] and not any("cellular" in a for a in facts["addons"])
-    assert facts["output"] == f"//{name}.png"
-    assert_same(tmp_path / f"{name}.png", rendered / f"{name}.png",
+    assert facts["output"] == f"//{name}_####"
+    assert_same(tmp_path / f"{name}_0001.png", rendered / f"{name}.png",
                 "the saved .blend renders differently in a fresh process")
 
 
