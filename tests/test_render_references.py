@@ -47,24 +47,43 @@ def assert_same(new: Path, reference: Path, what: str):
         pytest.fail(f"{what}: {comparison.describe()}; report: {page}", pytrace=False)
 
 
+def check_against_reference(new: Path, references: Path):
+    """Pass, fail (with an HTML report) or skip: the verdict for one rendered image."""
+    reference = references / new.name
+    if UPDATE:
+        references.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(new, reference)
+        return
+    if not references.is_dir():
+        pytest.skip(f"no references for Blender {VERSION} (no folder {references}): "
+                    f"create them with `make update-references` to compare on this version")
+    if not reference.is_file():
+        pytest.fail(f"missing reference {reference}: create it with `make update-references` "
+                    f"(CELLULAR_UPDATE_REFERENCES=1), look at it, and commit it", pytrace=False)
+    assert_same(new, reference, f"{new.name} differs from its reference")
+
+
 @pytest.mark.bpy45
 @pytest.mark.slow
 @pytest.mark.parametrize("scene, variant", CASES, ids=[f"{s}_{v}" for s, v in CASES])
 def test_render_matches_reference(rendered, scene, variant):
-    name = figure.image_name(scene, variant)
-    reference = REFERENCES / name
-    if UPDATE:
-        REFERENCES.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(rendered / name, reference)
-        return
-    if not REFERENCES.is_dir():
-        pytest.skip(f"no references for Blender {VERSION} (no {REFERENCES.relative_to(REPO)}): "
-                    f"create them with `make update-references` to compare on this version")
-    if not reference.is_file():
-        pytest.fail(f"missing reference {reference.relative_to(REPO)}: create it with "
-                    f"`make update-references` (CELLULAR_UPDATE_REFERENCES=1), look at it, "
-                    f"and commit it", pytrace=False)
-    assert_same(rendered / name, reference, f"{name} differs from its reference")
+    check_against_reference(rendered / figure.image_name(scene, variant), REFERENCES)
+
+
+@pytest.mark.bpy45
+@pytest.mark.skipif(UPDATE, reason="checks the verdicts, not references")
+def test_missing_reference_fails_and_says_how_to_create_it(tmp_path):
+    new = tmp_path / "rock_uniform.png"
+    (tmp_path / "refs").mkdir()
+    with pytest.raises(pytest.fail.Exception, match="make update-references"):
+        check_against_reference(new, tmp_path / "refs")
+
+
+@pytest.mark.bpy45
+@pytest.mark.skipif(UPDATE, reason="checks the verdicts, not references")
+def test_version_without_references_is_skipped_with_the_reason(tmp_path):
+    with pytest.raises(pytest.skip.Exception, match=f"no references for Blender {VERSION}"):
+        check_against_reference(tmp_path / "rock_uniform.png", tmp_path / "no-such-folder")
 
 
 @pytest.mark.bpy45
