@@ -78,6 +78,9 @@ def tree_problems(tree) -> list[tuple[str, str]]:
     elif made_by < installed:
         problems.append(("INFO", f"Made by the older Cellular Noise {shader_source.version_string(made_by)}: "
                                  "Restore Shader updates it"))
+    elif made_by == installed and tree.get(TEXT_HASH_KEY) != shader_source.shipped_hash():
+        problems.append(("INFO", "The installed add-on ships a different build of the shader: "
+                                 "Restore Shader updates this node"))
     return problems
 
 

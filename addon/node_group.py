@@ -373,11 +373,16 @@ def recompile_tree(tree) -> tuple[bool, str]:
 
 
 def _reusable_tree():
-    current = shader_source.addon_version()
+    """A group of this file built from the current shipped shader, unedited and compiled.
+
+    A group built from another shader keeps its look: new nodes get a new group.
+    """
+    current, shipped = shader_source.addon_version(), shader_source.shipped_hash()
     for tree in bpy.data.node_groups:
         script = script_node(tree) if is_cellular_tree(tree) else None
-        if script is not None and script.script is not None and tree_version(tree) == current \
-                and not tree.get(ERROR_KEY):
+        if script is None or script.script is None or tree.get(ERROR_KEY) or tree_version(tree) != current:
+            continue
+        if tree.get(TEXT_HASH_KEY) == shipped == shader_source.text_hash(script.script.as_string()):
             return tree
     return None
 

@@ -38,6 +38,21 @@ def text_hash(text: str) -> str:
     return hashlib.sha1(text.rstrip().encode("utf-8")).hexdigest()
 
 
+def shipped_hash() -> str:
+    """Hash of the shipped shader, re-read only when the file changes (the UI asks often)."""
+    path = shader_path()
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        return ""
+    return _hash_of_file(str(path), stamp)
+
+
+@lru_cache(maxsize=4)
+def _hash_of_file(path: str, _mtime_ns: int) -> str:
+    return text_hash(Path(path).read_text(encoding="utf-8"))
+
+
 @lru_cache(maxsize=1)
 def addon_version() -> tuple[int, ...]:
     with MANIFEST_PATH.open("rb") as manifest:
