@@ -31,7 +31,10 @@ def upgrade_file() -> list[str]:
             done.append(f"'{tree.name}' was made by the newer Cellular Noise "
                         f"{shader_source.version_string(made_by)}; left unchanged")
             continue
-        if made_by == installed and script is not None and script.script is not None:
+        coordinates = tree.nodes.get(node_group.COORDINATES_NODE_NAME)
+        texts_present = script is not None and script.script is not None \
+            and coordinates is not None and coordinates.script is not None
+        if made_by == installed and texts_present:
             continue
         why = "shader text was missing" if made_by == installed else \
             f"upgraded from {shader_source.version_string(made_by)}"

@@ -76,68 +76,75 @@ class CELLULAR_NOISE_OT_enable_osl(bpy.types.Operator):
         return {"FINISHED"}
 
 
-GROUP_PROPERTY = bpy.props.StringProperty(
-    name="Node Group", description="Cellular Noise node group to act on (empty: the active node's)")
+class _ShaderRebuildOperator:
+    """Shared part of Restore Shader and Recompile: find the group, rebuild, report."""
+    bl_options = {"REGISTER", "UNDO"}
+
+    group: bpy.props.StringProperty(
+        name="Node Group", description="Cellular Noise node group to act on (empty: the active node's)")
+
+    done_message = ""
+
+    def rebuild(self, tree) -> tuple[bool, str]:
+        raise NotImplementedError
+
+    def refusal(self, tree) -> str:
+        """Why this operator must leave the tree alone, or an empty string."""
+        return ""
+
+    def target_tree(self, context):
+        if self.group:
+            tree = bpy.data.node_groups.get(self.group)
+            if not node_group.is_cellular_tree(tree):
+                self.report({"ERROR"}, f"'{self.group}' is not a Cellular Noise node group")
+                return None
+            return tree
+        node = _active_cellular_node(context)
+        if node is None:
+            self.report({"ERROR"}, "Select a Cellular Noise node first")
+        return node.node_tree if node is not None else None
+
+    def execute(self, context):
+        tree = self.target_tree(context)
+        if tree is None:
+            return {"CANCELLED"}
+        if refusal := self.refusal(tree):
+            self.report({"ERROR"}, refusal)
+            return {"CANCELLED"}
+        try:
+            ok, message = self.rebuild(tree)
+        except (FileNotFoundError, node_group.ShaderCompileError) as error:
+            ok, message = False, str(error)
+        if ok:
+            self.report({"INFO"}, self.done_message)
+            return {"FINISHED"}
+        self.report({"ERROR"}, f"Cellular Noise shader failed to compile: {message}")
+        return {"CANCELLED"}
 
 
-def _target_tree(operator, context):
-    if operator.group:
-        tree = bpy.data.node_groups.get(operator.group)
-        if not node_group.is_cellular_tree(tree):
-            operator.report({"ERROR"}, f"'{operator.group}' is not a Cellular Noise node group")
-            return None
-        return tree
-    node = _active_cellular_node(context)
-    if node is None:
-        operator.report({"ERROR"}, "Select a Cellular Noise node first")
-    return node.node_tree if node is not None else None
-
-
-def _report_compile(operator, ok, message, done):
-    if ok:
-        operator.report({"INFO"}, done)
-        return {"FINISHED"}
-    operator.report({"ERROR"}, f"Cellular Noise shader failed to compile: {message}")
-    return {"CANCELLED"}
-
-
-class CELLULAR_NOISE_OT_restore_shader(bpy.types.Operator):
+class CELLULAR_NOISE_OT_restore_shader(_ShaderRebuildOperator, bpy.types.Operator):
     """Replace the embedded shader text with the installed add-on's shader (undoes edits, restores a deleted text)"""
     bl_idname = "node.cellular_noise_restore_shader"
     bl_label = "Restore Shader"
-    bl_options = {"REGISTER", "UNDO"}
+    done_message = "Cellular Noise shader restored"
 
-    group: GROUP_PROPERTY
-
-    def execute(self, context):
-        tree = _target_tree(self, context)
-        if tree is None:
-            return {"CANCELLED"}
+    def refusal(self, tree):
         if node_group.tree_version(tree) > node_group.shader_source.addon_version():
-            self.report({"ERROR"}, "This node was made by a newer Cellular Noise; update the extension instead")
-            return {"CANCELLED"}
-        try:
-            ok, message = node_group.refresh_tree(tree)
-        except FileNotFoundError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        return _report_compile(self, ok, message, "Cellular Noise shader restored")
+            return "This node was made by a newer Cellular Noise; update the extension instead of downgrading it"
+        return ""
+
+    def rebuild(self, tree):
+        return node_group.refresh_tree(tree)
 
 
-class CELLULAR_NOISE_OT_recompile(bpy.types.Operator):
+class CELLULAR_NOISE_OT_recompile(_ShaderRebuildOperator, bpy.types.Operator):
     """Compile the embedded shader text as it is now (after editing it) and re-link the node"""
     bl_idname = "node.cellular_noise_recompile"
     bl_label = "Recompile"
-    bl_options = {"REGISTER", "UNDO"}
+    done_message = "Cellular Noise shader compiled"
 
-    group: GROUP_PROPERTY
-
-    def execute(self, context):
-        tree = _target_tree(self, context)
-        if tree is None:
-            return {"CANCELLED"}
-        ok, message = node_group.recompile_tree(tree)
-        return _report_compile(self, ok, message, "Cellular Noise shader compiled")
+    def rebuild(self, tree):
+        return node_group.recompile_tree(tree)
 
 
 def _draw_problems(layout, problems):

@@ -56,6 +56,34 @@ socket = next(s for s in second.inputs if s.name == 'Dimensions')
 socket.default_value = '4D' if socket.type == 'MENU' else 4
 bpy.context.view_layer.update()
 out["handler_shows_w"] = not next(s for s in second.inputs if s.name == 'W').hide
+
+# What the shader editor draws, through a layout that records the calls (no GUI here).
+from types import SimpleNamespace
+from addon import ui
+class Layout:
+    def __init__(self, log): self.log, self.alert = log, False
+    def row(self, **_): return Layout(self.log)
+    box = column = row
+    def label(self, text="", icon="NONE"): self.log.append(("label", text, icon, self.alert))
+    def operator(self, idname, text="", icon="NONE"): self.log.append(("operator", idname, text, self.alert))
+    def prop(self, data, name, **_): self.log.append(("prop", name, getattr(data, name)))
+def drawn(draw, scene_fix=None):
+    log = []
+    draw(SimpleNamespace(layout=Layout(log)), context)
+    return log
+space = SimpleNamespace(type='NODE_EDITOR', tree_type='ShaderNodeTree', edit_tree=tree, cursor_location=(40.0, 80.0))
+context = SimpleNamespace(space_data=space, scene=scene, preferences=bpy.context.preferences)
+tree.nodes.active = second
+scene.cycles.shading_system = False
+out["header_no_osl"] = drawn(ui.draw_header_warning)
+out["panel_no_osl"] = drawn(ui.CELLULAR_NOISE_PT_node.draw)
+scene.cycles.shading_system = True
+out["header_ok"] = drawn(ui.draw_header_warning)
+out["panel_ok"] = drawn(ui.CELLULAR_NOISE_PT_node.draw)
+reports = []
+count = len(tree.nodes)
+ui.CELLULAR_NOISE_OT_add_node.execute(SimpleNamespace(report=lambda kind, msg: reports.append(msg)), context)
+out["add_operator"] = [len(tree.nodes) - count, tuple(tree.nodes.active.location), tree.nodes.active.label, reports]
 report(out)
 ''')
     names = [name for name, _ in r["inputs"]]
@@ -82,6 +110,19 @@ report(out)
     assert r["dropdown_grid"] == "ADAPTIVE"
     assert "Max Depth" not in r["dropdown_hidden"] and "W" in r["dropdown_hidden"]
     assert r["handler_shows_w"]
+
+    assert r["header_no_osl"] == [["operator", "scene.cellular_noise_enable_osl",
+                                   "Cellular Noise needs Cycles OSL", True]]
+    assert ["label", "Cycles' Open Shading Language is off: Cellular Noise renders black", "ERROR", True] \
+        in r["panel_no_osl"]
+    assert ["operator", "scene.cellular_noise_enable_osl", "", False] in r["panel_no_osl"]
+    assert r["header_ok"] == []
+    dropdowns = [entry for entry in r["panel_ok"] if entry[0] == "prop"]
+    assert dropdowns == [["prop", "cellular_noise_dimensions", "4D"], ["prop", "cellular_noise_feature", "F1"],
+                         ["prop", "cellular_noise_distance", "CHEBYCHEV"], ["prop", "cellular_noise_grid", "ADAPTIVE"],
+                         ["prop", "cellular_noise_hash", "MCG"], ["prop", "cellular_noise_traversal", "WORLEY"]]
+    assert not any(entry[0] == "operator" and "enable_osl" in entry[1] for entry in r["panel_ok"])
+    assert r["add_operator"] == [1, [40.0, 80.0], "Cellular Noise", []]
 
 
 def test_register_unregister_three_times_leaves_nothing():
