@@ -522,7 +522,10 @@ def compare(values: dict, settings: dict, ref: dict | None = None) -> Comparison
     ref = reference_outputs(values, settings) if ref is None else ref
     exact = {name: differs(values[name], ref[name], ROUNDING_TOLERANCE, True)
              for name in EXACT_OUTPUTS}
-    ties = np.any(list(exact.values()), axis=0) & tie_queries(values, ref, settings)
+    # A tie: another cell (other Color or Random) whose point is as close. A moved point
+    # of the same cell is never a tie.
+    other_cell = exact["Color"] | exact["Random"]
+    ties = other_cell & tie_queries(values, ref, settings)
     bad = {"Distance": differs(values["Distance"], ref["Distance"], DISTANCE_TOLERANCE, False)}
     bad.update({name: mask & ~ties for name, mask in exact.items()})
     return Comparison(settings, bad, ties, values, ref)
