@@ -13,6 +13,8 @@ Public API (works without the add-on being registered, e.g. from render scripts)
 The node is a plain node group holding an OSL Script node, so .blend files render
 without the add-on (Cycles, Open Shading Language on, CPU or OptiX).
 """
+import atexit
+
 from .node_group import (  # noqa: F401  (the public API)
     ShaderCompileError,
     get_settings,
@@ -40,7 +42,16 @@ def register():
     bpy.types.NODE_MT_category_shader_texture.append(ui.draw_add_menu_entry)
     bpy.types.NODE_HT_header.append(ui.draw_header_warning)
     handlers.register_handlers()
+    if getattr(bpy.app, "module", False):
+        # bpy as a Python module (4.5 seen) hangs at interpreter exit while Python handlers,
+        # classes or menu entries are registered: take ours away first.
+        atexit.register(_unregister_at_exit)
     _registered = True
+
+
+def _unregister_at_exit():
+    if _registered:
+        unregister()
 
 
 def unregister():
@@ -53,4 +64,5 @@ def unregister():
     ui.unregister_dropdowns()
     for cls in reversed(ui.CLASSES):
         bpy.utils.unregister_class(cls)
+    atexit.unregister(_unregister_at_exit)
     _registered = False

@@ -6,14 +6,13 @@ plane showing an emission shader) and a float read-back of the rendered pixels.
 from bpy_runner import run_bpy
 
 SCENE = r'''
-import atexit, os, numpy as np
+import os, numpy as np
 
 def register_addon():
-    """Register the add-on from the repository, unregistered again at exit: bpy 4.5 as a
-    module hangs on exit while Python handlers, classes or menu entries are registered."""
+    """Register the add-on from the repository (it unregisters itself at exit, see
+    addon.register: bpy 4.5 as a module would hang)."""
     import addon
     addon.register()
-    atexit.register(lambda: addon.is_registered() and addon.unregister())
     return addon
 
 def setup_scene(size=24):
