@@ -402,6 +402,9 @@ def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", gri
     Returns the ShaderNodeGroup. Raises ValueError for an unknown choice and
     ShaderCompileError (node attached, left in the tree) when the shader does not compile.
     """
+    if getattr(node_tree, "bl_idname", None) != "ShaderNodeTree":
+        raise TypeError(f"Cellular Noise: new_node needs a shader node tree (e.g. material.node_tree), "
+                        f"not {node_tree!r}")
     requested = dict(dimensions=dimensions, feature=feature, distance=distance, grid=grid,
                      hash=hash, traversal=traversal)
     for keyword, name in requested.items():

@@ -36,6 +36,11 @@ for bad in (dict(feature='F5'), dict(distance='HAMMING'), dict(colour='RED')):
         addon.set_settings(node, **bad)
     except (ValueError, TypeError) as error:
         errors.append(str(error))
+for bad_tree in (bpy.data.materials[0], bpy.data.node_groups.new("Geo", "GeometryNodeTree")):
+    try:
+        addon.new_node(bad_tree)
+    except TypeError as error:
+        errors.append(str(error))
 out["errors"] = errors
 out["unchanged_after_errors"] = addon.get_settings(node) == out["settings_2d"]
 second = addon.new_node(tree, distance='chebyshev', hash='MCG', traversal='WORLEY')
@@ -101,7 +106,8 @@ report(out)
     assert r["hidden_2d"] == ["Density Gradient", "Density Offset", "Exponent", "Max Depth",
                               "Split Probability", "W"]
     assert r["hidden_outputs_2d"] == ["W"]
-    assert len(r["errors"]) == 3 and "'F1'" in r["errors"][0] and "colour" in r["errors"][2]
+    assert len(r["errors"]) == 5 and "'F1'" in r["errors"][0] and "colour" in r["errors"][2]
+    assert all("needs a shader node tree" in e for e in r["errors"][3:])
     assert r["unchanged_after_errors"]
     assert r["shared_tree"] and r["first_kept"]
     assert r["second"]["distance"] == "CHEBYCHEV" and r["second"]["hash"] == "MCG"
@@ -209,6 +215,17 @@ for label, change in (("workbench", lambda: setattr(scene.render, 'engine', 'BLE
                    "after_fix": diagnostics.scene_problems(scene),
                    "engine": scene.render.engine, "osl": scene.cycles.shading_system}
 res["scenes"] = logs
+# GPU back ends: OptiX runs OSL, CUDA does not (the fix picks the CPU).
+cycles_prefs = bpy.context.preferences.addons["cycles"].preferences
+scene.cycles.device = 'GPU'
+gpu = {}
+for backend in ("OPTIX", "CUDA"):
+    cycles_prefs.compute_device_type = backend
+    gpu[backend] = [m for _, m in diagnostics.scene_problems(scene)]
+bpy.ops.scene.cellular_noise_enable_osl()
+gpu["device_after_fix"] = scene.cycles.device
+cycles_prefs.compute_device_type = 'NONE'
+res["gpu"] = gpu
 
 # An edited Text that does not compile: the compiler's message reaches the operator
 # report and the node's warnings; Restore Shader brings the shipped one back.
@@ -261,6 +278,11 @@ report(res)
     for fixed in (workbench, osl_off):
         assert fixed["fix"] == ["FINISHED"] and fixed["after_fix"] == []
         assert fixed["engine"] == "CYCLES" and fixed["osl"]
+
+    assert r["gpu"]["OPTIX"] == []
+    assert r["gpu"]["CUDA"] == ["GPU rendering with CUDA: OSL runs only on the CPU and with OptiX; "
+                                "Cellular Noise renders black"]
+    assert r["gpu"]["device_after_fix"] == "CPU"
 
     assert any("was edited" in m for m in r["edited_problems"])
     assert r["recompile_raised"] and "flaot" in r["recompile_raised"] or "syntax" in r["recompile_raised"]

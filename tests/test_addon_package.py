@@ -2,6 +2,7 @@
 from the zip with package_install_files, used from Python, rendered, removed again."""
 import subprocess
 import sys
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -28,7 +29,10 @@ def built_zip(tmp_path_factory) -> Path:
 
 
 def test_zip_ships_the_addon_and_shader_only(built_zip):
-    assert built_zip.name == "cellular_noise-1.0.0.zip"
+    manifest = tomllib.loads((REPO / "blender_manifest.toml").read_text())
+    assert manifest["id"] == "cellular_noise" and manifest["blender_version_min"] == "4.2.0"
+    assert manifest["license"] == ["SPDX:GPL-3.0-or-later"]
+    assert built_zip.name == f"cellular_noise-{manifest['version']}.zip"
     with zipfile.ZipFile(built_zip) as archive:
         names = set(archive.namelist())
         assert names == SHIPPED
