@@ -176,8 +176,19 @@ tree.links.remove(link)
 link = tree.links.new(coords.outputs['Object'], node.inputs['Vector'])
 out["object"] = render_pixels(scene, "object")
 tree.links.remove(link)
+# The same shader as a bare Script node fed Object coordinates: the group passes a linked
+# Vector through unchanged.
+bare = tree.nodes.new('ShaderNodeScript')
+bare.mode = 'INTERNAL'
+bare.script = node_group.script_node(node.node_tree).script
+tree.links.new(coords.outputs['Object'], bare.inputs['Vector'])
+tree.links.new(bare.outputs['Color'], color_in)
+out["bare_object"] = render_pixels(scene, "bare_object")
+tree.nodes.remove(bare)
+tree.links.new(node.outputs['Color'], color_in)
 res = {"same_as_generated": bool(np.array_equal(out["unconnected"], out["generated"])),
        "differs_from_object": bool(np.abs(out["unconnected"] - out["object"]).max() > 0.05),
+       "linked_passes_through": bool(np.array_equal(out["object"], out["bare_object"])),
        "stats": stats(out["unconnected"])}
 
 # Wrong socket types: a shader output into Vector, a colour into Scale (converted, fine).
@@ -259,7 +270,7 @@ except addon.ShaderCompileError as error:
 report(res)
 ''')
     assert r["same_as_generated"], "an unconnected Vector must mean generated coordinates"
-    assert r["differs_from_object"]
+    assert r["differs_from_object"] and r["linked_passes_through"]
     assert r["stats"]["std"] > 0.01 and r["stats"]["finite"]
 
     assert any("'Vector' is linked from a Shader" in m for m in r["wrong_link_problems"])
