@@ -4,7 +4,9 @@ Every combination dimension x feature x metric x grid x traversal (240), plus th
 hash on a subset, is rendered in ONE image (see cycles_probe) at a few hundred random
 queries; the exhaustive run renders >= 10,000 queries per combination. The reference is
 evaluated at the Vector and W read back from the render, so float rounding of the query
-positions cannot cause a disagreement.
+positions cannot cause a disagreement. The render takes ~20 s (one JIT); the reference
+~210 s on a cold cache (2 processes), so its results are cached under tests/out/,
+keyed by the generator's sources (cycles_probe.REFERENCE_CACHE).
 """
 from __future__ import annotations
 
@@ -30,8 +32,8 @@ def combinations() -> list:
     """Every dimension x feature x metric x grid x traversal, then MCG on a subset.
 
     Seeds and Minkowski exponents vary between settings (the same for both traversals).
-    Exponent 0.5 (the default) is left to the MCG subset and the exhaustive run: the
-    reference takes up to 20 s per call for it in 4D (its exactness search is wide)."""
+    Exponent 0.5 (the default) is left to the MCG subset (its Minkowski cases) and to the
+    bad-input cases: the reference takes up to 20 s per call for it in 4D."""
     combos = []
     for i, (dim, feature, metric, grid) in enumerate(itertools.product(
             (2, 3, 4), range(5), range(4), (0, 1))):
