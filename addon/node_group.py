@@ -185,19 +185,20 @@ def ensure_interface(tree):
         socket.description = description
         if lo is not None:
             socket.min_value, socket.max_value = lo, hi
-        if default is not None and socket_type != "NodeSocketMenu":
+        if default is not None:
             socket.default_value = default
         if subtype != "NONE" and hasattr(socket, "subtype"):
             socket.subtype = subtype
         socket.hide_value = hide_value
 
     def add_menu(setting, parent=None):
-        choices = "; ".join(f"{c.value} = {c.label}" for c in setting.choices)
-        description = setting.description if menu_type == "NodeSocketMenu" else f"{setting.description} ({choices})"
-        default = setting.choice(setting.default).value
-        add(setting.socket, menu_type, description, default,
-            *((setting.min_value, setting.max_value) if menu_type == "NodeSocketInt" else (None, None)),
-            parent=parent)
+        if menu_type == "NodeSocketMenu":  # items and default come from its Menu Switch
+            add(setting.socket, menu_type, setting.description, parent=parent)
+            return
+        # 4.5: an Int socket whose tooltip lists the codes the sidebar dropdown writes.
+        codes = "; ".join(f"{c.value} = {c.label}" for c in setting.choices)
+        add(setting.socket, menu_type, f"{setting.description} ({codes})", setting.choice(setting.default).value,
+            setting.min_value, setting.max_value, parent=parent)
 
     for name, _osl, socket_type, _shown in OUTPUTS:
         if ("OUTPUT", name) not in existing:
@@ -312,9 +313,11 @@ def _instances(tree):
 @contextlib.contextmanager
 def _keep_settings(tree):
     kept = [(node, get_settings(node)) for node in _instances(tree)]
-    yield
-    for node, settings in kept:
-        set_settings(node, **settings)
+    try:
+        yield
+    finally:
+        for node, settings in kept:
+            set_settings(node, **settings)
 
 
 def _stamp(tree, source_text: str):
