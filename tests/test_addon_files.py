@@ -141,3 +141,51 @@ def test_farm_file_renders_identically_without_the_addon(tmp_path):
     assert newer["color_linked"] and newer["settings"]["feature"] == "F2"
 
     assert disabled == {"links": 2, "color_linked": True, "identical": True, "panel_gone": True}
+
+
+def _bpy45_python():
+    """The bpy 4.5 interpreter of `make venv` (or CELLULAR_BPY45_PYTHON), if present."""
+    import os
+    from pathlib import Path
+    from bpy_runner import REPO
+    candidate = Path(os.environ.get("CELLULAR_BPY45_PYTHON", REPO / ".venv-bpy45" / "bin" / "python"))
+    return str(candidate) if candidate.exists() else None
+
+
+def test_file_from_45_opens_in_5x(tmp_path):
+    """An artist moving from the 4.5 LTS: Int settings keep working and stay editable."""
+    from bpy_runner import bpy_version
+    python45 = _bpy45_python()
+    if bpy_version() < (5, 0) or python45 is None:
+        pytest.skip("needs bpy 5.x here and the bpy 4.5 venv (.venv-bpy45 or CELLULAR_BPY45_PYTHON)")
+    out = f"OUT = {str(tmp_path)!r}\n"
+    assert run_scene(out + r'''
+import addon
+scene, plane = setup_scene()
+tree, color_in = emission_material(plane)
+node = addon.new_node(tree, feature='F3', distance='CHEBYCHEV')
+tree.links.new(node.outputs['Color'], color_in)
+bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, "from45.blend"))
+report(bpy.app.version[:2])
+''', python=python45) == [[4, 5]]
+    [r] = run_scene(out + r'''
+from addon import diagnostics
+addon = register_addon()
+bpy.ops.wm.open_mainfile(filepath=os.path.join(OUT, "from45.blend"))
+tree = bpy.data.materials["Cellular"].node_tree
+node = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeGroup")
+result = {"socket_type": next(s for s in node.inputs if s.name == "Feature").bl_idname,
+          "settings": addon.get_settings(node), "problems": diagnostics.node_problems(node)}
+addon.set_settings(node, distance='MINKOWSKI')
+result["exponent_shown"] = not next(s for s in node.inputs if s.name == "Exponent").hide
+bpy.ops.node.cellular_noise_restore_shader(group=node.node_tree.name)
+result["after_restore"] = addon.get_settings(node)
+result["color_linked"] = node.outputs["Color"].is_linked
+result["stats"] = stats(render_pixels(bpy.context.scene, "from45"))
+report(result)
+''')
+    assert r["socket_type"] == "NodeSocketInt"
+    assert r["settings"]["feature"] == "F3" and r["settings"]["distance"] == "CHEBYCHEV"
+    assert r["problems"] == []
+    assert r["exponent_shown"] and r["after_restore"]["distance"] == "MINKOWSKI"
+    assert r["color_linked"] and r["stats"]["std"] > 0.01
