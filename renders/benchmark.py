@@ -26,12 +26,14 @@ from renders.bench import configs as C  # noqa: E402
 from renders.bench import report  # noqa: E402
 
 WORKLOADS = {
-    # 8 nodes, not 16: compile + JIT grows with the node count (a 4D node costs seconds)
-    # and the whole run must stay within ~20 minutes on a 2-core machine.
-    "full": dict(resolution=724, samples=4, nodes=8, rounds=3, scene_resolution=(480, 270),
-                 scene_samples={"rock": 4, "flake": 1}, scene_rounds=2, scene_renders=2),
-    "quick": dict(resolution=16, samples=1, nodes=1, rounds=1, scene_resolution=(16, 9),
-                  scene_samples={"rock": 1, "flake": 1}, scene_rounds=1, scene_renders=1),
+    # 4 nodes (1 in 4D), not 16: compile + JIT grows with the node count (one 4D Cellular
+    # node takes many seconds) and the whole run must stay within ~20 minutes on 2 cores.
+    "full": dict(resolution=512, samples=4, nodes=4, nodes_4d=1, rounds=3,
+                 scene_resolution=(320, 180), scene_samples={"rock": 4, "flake": 1},
+                 scene_rounds=1, scene_renders=2),
+    "quick": dict(resolution=16, samples=1, nodes=1, nodes_4d=1, rounds=1,
+                  scene_resolution=(16, 9),
+                  scene_samples={"rock": 1, "flake": 1}, scene_rounds=0, scene_renders=1),
 }
 WORKER_CODE = """
 import json, os
@@ -49,7 +51,7 @@ def parse_args(argv=None):
     ap.add_argument("--only", action="append", default=[], metavar="TEXT",
                     help="keep configurations whose name contains TEXT (repeatable); "
                     "the empty shaders and the baselines of those kept always run")
-    for key in ("resolution", "samples", "nodes", "rounds", "scene_rounds"):
+    for key in ("resolution", "samples", "nodes", "nodes_4d", "rounds", "scene_rounds"):
         ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
     ap.add_argument("--cellular-osl", type=Path, help="benchmark this Cellular Noise "
                     "source instead of osl/cellular_noise.osl (for experiments)")
@@ -63,8 +65,9 @@ def select(configs: list[dict], only: list[str]) -> list[dict]:
     keep = {c["name"] for c in configs if any(t in c["name"] for t in only)}
     for cfg in configs:
         if cfg["name"] in keep:
-            keep |= {C.worley_counterpart(cfg), C.blender_counterpart(cfg),
-                     C.empty_name(cfg["system"])}
+            keep |= {C.worley_counterpart(cfg), C.blender_counterpart(cfg)}
+    for cfg in [c for c in configs if c["name"] in keep and c["kind"] != "scene"]:
+        keep.add(C.empty_name(cfg["system"], cfg["nodes"]))
     return [c for c in configs if c["name"] in keep]
 
 
@@ -105,6 +108,8 @@ def run_scenes(spec: dict, scene_cfgs: list[dict]) -> tuple[dict, str]:
     """Each scene variant in a fresh process per round (scenes.build empties the file),
     the variants interleaved round by round. Returns results and a note for the table."""
     results = {c["name"]: {"times": [], "first": []} for c in scene_cfgs}
+    if spec["scene_rounds"] == 0:  # --quick: each scene compiles for a minute
+        return results, "not run (scene rounds 0, as in --quick)."
     try:
         for r in range(spec["scene_rounds"]):
             for cfg in scene_cfgs:
@@ -117,7 +122,7 @@ def run_scenes(spec: dict, scene_cfgs: list[dict]) -> tuple[dict, str]:
         return {}, "Rock and flake scenes: not benchmarked, their build failed: " + \
             str(err).splitlines()[0]
     w, h = spec["scene_resolution"]
-    return results, (f"{w}×{h}, samples {spec['scene_samples']}, whole render time (not net), "
+    return results, (f"{w}×{h}, samples {spec['scene_samples']}, whole render time (not net; ratio of CPU times), "
                      f"median of {spec['scene_rounds'] * spec['scene_renders']} renders with "
                      "persistent data after a first render, each variant in its own process.")
 
@@ -135,10 +140,12 @@ def describe(spec: dict, blender: str) -> str:
     return (f"Blender {blender} (bpy), Cycles CPU, OSL; {machine()}. Workload: "
             f"{spec['resolution']}×{spec['resolution']} orthographic plane, {spec['samples']} "
             f"spp, {spec['nodes']} noise nodes summed = {queries / 1e6:.1f} M queries per "
-            f"render; persistent data, warm-up render, median of {spec['rounds']} interleaved "
-            f"rounds (SVM rows in a second process); net = minus the empty shader (same graph, no "
-            f"noise) of the same process; "
-            f"compile+JIT = first render of the configuration minus its median.")
+            f"render ({spec['nodes_4d']} nodes in 4D, all peers alike); persistent data, warm-up render, median of {spec['rounds']} interleaved "
+            f"rounds (SVM rows in a second process). CPU s = CPU time of all render threads (the "
+            f"steady measure on a shared machine; wall s is shown too); net = CPU s minus the "
+            f"empty shader's (same graph and node count, no noise) of the same process; ratios "
+            f"are of net CPU times; compile+JIT = CPU time of the configuration's first render "
+            f"minus its median.")
 
 
 def scenes_available() -> bool:
@@ -148,15 +155,15 @@ def scenes_available() -> bool:
 def main(argv=None) -> int:
     args = parse_args(argv)
     spec = workload(args)
-    chosen = select(C.noise_configs() + (C.scene_configs() if scenes_available() else []),
-                    args.only)
+    scene_cfgs = C.scene_configs() if scenes_available() else []
+    chosen = select(C.noise_configs(spec["nodes"], spec["nodes_4d"]) + scene_cfgs, args.only)
     spec["configs"] = [c for c in chosen if c["kind"] != "scene"]
     out = run_all(spec)
     scene_results, scene_note = run_scenes(spec, [c for c in chosen if c["kind"] == "scene"])
     if not scenes_available():
         scene_note = "Rock and flake scenes: not benchmarked, renders/scenes.py is missing."
-    queries = spec["resolution"] ** 2 * spec["samples"] * spec["nodes"]
-    table_rows = report.rows(spec["configs"], out["results"], queries)
+    table_rows = report.rows(spec["configs"], out["results"],
+                             spec["resolution"] ** 2 * spec["samples"])
     scene_rows = report.scene_rows([c for c in chosen if c["kind"] == "scene"], scene_results)
     checks = report.targets(table_rows)
     about = describe(spec, out["blender"])

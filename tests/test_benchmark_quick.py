@@ -13,14 +13,16 @@ from pathlib import Path
 import pytest
 
 from renders.bench import configs as C
+from renders.benchmark import WORKLOADS
 
 REPO = Path(__file__).resolve().parent.parent
-NUMERIC_COLUMNS = slice(1, 5)  # compile+JIT, median, net, ns/query
+NUMERIC_COLUMNS = slice(1, 7)  # nodes, compile+JIT, wall, CPU, net CPU, ns/query
 
 
-def _table_rows(markdown: str, first_header: str = "Configuration") -> dict[str, list[str]]:
-    """Rows of the markdown table whose first header cell is `first_header`."""
-    lines = markdown.split(f"\n\n| {first_header} |", 1)[1].split("\n\n", 1)[0].splitlines()
+def _table_rows(markdown: str) -> dict[str, list[str]]:
+    """Rows of the main markdown table, by their first cell. (The production scenes are
+    not in --quick: each compiles for about a minute.)"""
+    lines = markdown.split("\n\n| Configuration |", 1)[1].split("\n\n", 1)[0].splitlines()
     rows = {}
     for line in lines[2:]:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -34,14 +36,10 @@ def test_quick_benchmark_renders_every_configuration():
                           capture_output=True, text=True, timeout=300, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-4000:]
     rows = _table_rows(proc.stdout)
-    for cfg in C.noise_configs():
+    quick = WORKLOADS["quick"]
+    for cfg in C.noise_configs(quick["nodes"], quick["nodes_4d"]):
         assert cfg["name"] in rows, f"missing row {cfg['name']}"
         values = [float(v) for v in rows[cfg["name"]][NUMERIC_COLUMNS]]
         assert all(math.isfinite(v) for v in values), rows[cfg["name"]]
     assert "net ns per query against n" in proc.stdout
     assert "against depth" in proc.stdout
-    if (REPO / "renders" / "scenes.py").exists():
-        scene_rows = _table_rows(proc.stdout, "Scene configuration")
-        for cfg in C.scene_configs():
-            values = [float(v) for v in scene_rows[cfg["name"]][1:3]]
-            assert all(math.isfinite(v) for v in values), scene_rows[cfg["name"]]

@@ -6,6 +6,7 @@ A configuration is a dict (it travels to the bpy worker as JSON):
   system    'osl' | 'svm' (Cycles' shading system of the scene it renders in)
   dims, feature   dimension 2..4 and feature 0..3 = F1..F4 (None where it does not apply)
   inputs    Script-node inputs for kind 'cellular' (socket name -> value)
+  nodes     how many noise nodes its material sums (fewer in 4D, whose JIT is costly)
 """
 from __future__ import annotations
 
@@ -20,9 +21,13 @@ MATERIALX_DIMS = (2, 3)
 MATERIALX_FEATURES = (0, 1, 2)
 
 
-def _empty(system: str) -> dict:
-    name = "empty" if system == "osl" else "empty (SVM)"
-    return dict(name=name, kind="empty", system=system, dims=None, feature=None)
+def empty_name(system: str, nodes: int) -> str:
+    return ("empty" if system == "osl" else "empty (SVM)") + f", {nodes} nodes"
+
+
+def _empty(system: str, nodes: int) -> dict:
+    return dict(name=empty_name(system, nodes), kind="empty", system=system, dims=None,
+                feature=None, nodes=nodes)
 
 
 def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
@@ -56,10 +61,19 @@ def materialx(dims: int, feature: int) -> dict:
                 system="osl", dims=dims, feature=feature)
 
 
-def noise_configs() -> list[dict]:
-    """Every configuration of the main table except the production scenes."""
+def noise_configs(nodes: int, nodes_4d: int) -> list[dict]:
+    """Every configuration of the main table except the production scenes, each with its
+    node count, and an empty shader per shading system and node count."""
+    out = _noise_configs()
+    for cfg in out:
+        cfg["nodes"] = nodes_4d if cfg["dims"] == 4 else nodes
+    counts = sorted({c["nodes"] for c in out})
+    return [_empty(s, n) for s in ("osl", "svm") for n in counts] + out
+
+
+def _noise_configs() -> list[dict]:
     dims_all, feats_all = (2, 3, 4), range(4)
-    out = [_empty("osl"), _empty("svm")]
+    out = []
     for traversal in TRAVERSALS:
         out += [cellular(d, f, traversal) for d in dims_all for f in feats_all]
     out += [cellular(3, f, t, "MCG") for t in TRAVERSALS for f in feats_all]
@@ -82,10 +96,6 @@ def scene_configs(scene_list=("rock", "flake")) -> list[dict]:
     return [dict(name=scene_name(s, v, t), kind="scene", system="osl", scene=s, variant=v,
                  traversal=t, hash="PCG", dims=3, feature=None)
             for s in scene_list for v, t in SCENE_VARIANTS]
-
-
-def empty_name(system: str) -> str:
-    return _empty(system)["name"]
 
 
 def worley_counterpart(cfg: dict) -> str | None:

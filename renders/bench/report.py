@@ -17,17 +17,24 @@ TARGETS = (  # (label, numerator row, denominator row, bound, 'max' net ratio or
 )
 
 
-def rows(configs: list[dict], results: dict, queries: int) -> list[dict]:
-    """One row per configuration: medians, time net of the empty shader, ratios."""
-    medians = {c["name"]: statistics.median(results[c["name"]]["times"]) for c in configs}
+def _median(samples: list[dict], key: str) -> float:
+    return statistics.median(sample[key] for sample in samples)
+
+
+def rows(configs: list[dict], results: dict, queries_per_node: int) -> list[dict]:
+    """One row per configuration: median wall and CPU times; CPU time net of the empty
+    shader with the same system and node count; ratios of net CPU times."""
     out = []
     for cfg in configs:
-        name = cfg["name"]
-        empty = medians.get(C.empty_name(cfg["system"]), 0.0)
-        net = medians[name] - empty
-        out.append(dict(cfg, median_s=medians[name], net_s=net,
-                        compile_s=statistics.median(results[name]["first"]) - medians[name],
-                        ns_per_query=net / queries * 1e9, times_s=results[name]["times"]))
+        res = results[cfg["name"]]
+        out.append(dict(cfg, median_s=_median(res["times"], "wall"),
+                        cpu_s=_median(res["times"], "cpu"),
+                        compile_s=_median(res["first"], "cpu") - _median(res["times"], "cpu"),
+                        samples=res))
+    cpu = {r["name"]: r["cpu_s"] for r in out}
+    for row in out:
+        row["net_s"] = row["cpu_s"] - cpu.get(C.empty_name(row["system"], row["nodes"]), 0.0)
+        row["ns_per_query"] = row["net_s"] / (queries_per_node * row["nodes"]) * 1e9
     by_name = {r["name"]: r for r in out}
     for row in out:
         row["vs_worley"] = _ratio(row, by_name.get(C.worley_counterpart(row)))
@@ -54,9 +61,10 @@ def markdown_table(header: list[str], body: list[list[str]]) -> str:
 
 
 def main_table(table_rows: list[dict]) -> str:
-    header = ["Configuration", "compile+JIT s", "shading s (median)",
-              "net s", "ns/query", "÷ Worley order", "÷ Blender Voronoi OSL"]
-    body = [[r["name"], _fmt(r["compile_s"]), _fmt(r["median_s"], 3), _fmt(r["net_s"], 3),
+    header = ["Configuration", "nodes", "compile+JIT s", "wall s", "CPU s", "net CPU s",
+              "ns/query", "÷ Worley order", "÷ Blender Voronoi OSL"]
+    body = [[r["name"], str(r["nodes"]), _fmt(r["compile_s"]), _fmt(r["median_s"], 3),
+             _fmt(r["cpu_s"], 3), _fmt(r["net_s"], 3),
              _fmt(r["ns_per_query"], 1), _fmt(r["vs_worley"]), _fmt(r["vs_blender_osl"])]
             for r in table_rows]
     return markdown_table(header, body)
@@ -127,20 +135,21 @@ def targets_text(checks: list[dict]) -> str:
 
 def scene_rows(scene_cfgs: list[dict], results: dict) -> list[dict]:
     """Whole render times of the production scenes (not net: paper Table 2 style)."""
-    out = [dict(cfg, median_s=statistics.median(results[cfg["name"]]["times"]),
-                first_render_s=statistics.median(results[cfg["name"]]["first"]),
-                times_s=results[cfg["name"]]["times"])
+    out = [dict(cfg, median_s=_median(results[cfg["name"]]["times"], "wall"),
+                cpu_s=_median(results[cfg["name"]]["times"], "cpu"),
+                first_render_s=_median(results[cfg["name"]]["first"], "wall"),
+                samples=results[cfg["name"]])
            for cfg in scene_cfgs if results.get(cfg["name"], {}).get("times")]
     by_name = {r["name"]: r for r in out}
     for row in out:
         base = by_name.get(C.worley_counterpart(row))
-        row["vs_worley"] = row["median_s"] / base["median_s"] if base else None
+        row["vs_worley"] = row["cpu_s"] / base["cpu_s"] if base else None
     return out
 
 
 def scene_table(table_rows: list[dict]) -> str:
     header = ["Scene configuration", "first render s", "render s (median)",
               "÷ uniform grid, Worley order"]
-    body = [[r["name"], _fmt(r["compile_s"]), _fmt(r["median_s"], 3), _fmt(r["vs_worley"])]
+    body = [[r["name"], str(r["nodes"]), _fmt(r["compile_s"]), _fmt(r["median_s"], 3), _fmt(r["vs_worley"])]
             for r in table_rows]
     return markdown_table(header, body)

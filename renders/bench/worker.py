@@ -23,10 +23,12 @@ def _log(msg: str) -> None:
     print("[bench] " + msg, file=sys.stderr, flush=True)
 
 
-def _timed_render(scene) -> float:
-    start = time.perf_counter()
+def _timed_render(scene) -> dict:
+    """Wall time and CPU time (all threads of this process) of one render. On a shared
+    machine the CPU time is the steadier measure: it does not count waiting for a core."""
+    wall, cpu = time.perf_counter(), time.process_time()
     bpy.ops.render.render(scene=scene.name)
-    return time.perf_counter() - start
+    return {"wall": time.perf_counter() - wall, "cpu": time.process_time() - cpu}
 
 
 class TimingScene:
@@ -41,7 +43,7 @@ class TimingScene:
         self.slots[name] = len(self.slots)
         graph.plane(name, self.scene, material, x=graph.PLANE_SPACING * self.slots[name])
 
-    def render(self, name: str) -> float:
+    def render(self, name: str) -> dict:
         self.scene.camera.location.x = graph.PLANE_SPACING * self.slots[name]
         return _timed_render(self.scene)
 
@@ -63,9 +65,9 @@ def run(spec: dict) -> dict:
     results = {}
     for cfg in configs:
         scene = scenes[cfg["system"]]
-        scene.add(cfg["name"], graph.noise_material(cfg, spec["nodes"]))
+        scene.add(cfg["name"], graph.noise_material(cfg, cfg["nodes"]))
         results[cfg["name"]] = {"first": [scene.render(cfg["name"])], "times": []}
-        _log(f"first render {cfg['name']}: {results[cfg['name']]['first'][0]:.2f} s")
+        _log(f"first render {cfg['name']}: {results[cfg['name']]['first'][0]}")
     for r in range(spec["rounds"]):
         for cfg in _rotated(configs, r):
             results[cfg["name"]]["times"].append(scenes[cfg["system"]].render(cfg["name"]))
