@@ -24,6 +24,8 @@ UPDATE = os.environ.get("CELLULAR_UPDATE_REFERENCES") == "1"
 RESOLUTION, SAMPLES, SEED = (128, 96), 4, 0
 BLENDER_ARGV = ["blender", "-b", "--python", "renders/render.py", "--"]
 CASES = [(s, v) for s in figure.SCENES for v in figure.VARIANTS]
+# Tests of the machinery itself; `make update-references` skips them to stay cheap.
+not_when_updating = pytest.mark.skipif(UPDATE, reason="tests the comparison, not references")
 
 
 def render_options(out: Path, *extra: str) -> list[str]:
@@ -71,7 +73,7 @@ def test_render_matches_reference(rendered, scene, variant):
 
 
 @pytest.mark.bpy45
-@pytest.mark.skipif(UPDATE, reason="checks the verdicts, not references")
+@not_when_updating
 def test_missing_reference_fails_and_says_how_to_create_it(tmp_path):
     new = tmp_path / "rock_uniform.png"
     (tmp_path / "refs").mkdir()
@@ -80,12 +82,13 @@ def test_missing_reference_fails_and_says_how_to_create_it(tmp_path):
 
 
 @pytest.mark.bpy45
-@pytest.mark.skipif(UPDATE, reason="checks the verdicts, not references")
+@not_when_updating
 def test_version_without_references_is_skipped_with_the_reason(tmp_path):
     with pytest.raises(pytest.skip.Exception, match=f"no references for Blender {VERSION}"):
         check_against_reference(tmp_path / "rock_uniform.png", tmp_path / "no-such-folder")
 
 
+@not_when_updating
 @pytest.mark.bpy45
 @pytest.mark.slow
 def test_saved_blend_renders_the_same_without_the_addon(rendered, tmp_path):
@@ -130,6 +133,7 @@ def changed(rendered) -> Path:
     return out
 
 
+@not_when_updating
 @pytest.mark.slow
 @pytest.mark.parametrize("change", ["seed", "feature"])
 def test_comparison_reports_a_changed_setting(rendered, changed, change):
@@ -138,6 +142,7 @@ def test_comparison_reports_a_changed_setting(rendered, changed, change):
     assert not comparison.passed, f"a changed {change} went unnoticed: {comparison.describe()}"
 
 
+@not_when_updating
 @pytest.mark.slow
 @pytest.mark.parametrize("scene", figure.SCENES)
 def test_comparison_reports_a_changed_grid(rendered, scene):
@@ -146,6 +151,7 @@ def test_comparison_reports_a_changed_grid(rendered, scene):
     assert not comparison.passed, f"uniform and adaptive {scene} look alike: {comparison.describe()}"
 
 
+@not_when_updating
 @pytest.mark.slow
 def test_failed_comparison_writes_an_html_report(rendered, tmp_path):
     new, reference = rendered / "rock_adaptive.png", rendered / "rock_uniform.png"
@@ -155,6 +161,7 @@ def test_failed_comparison_writes_an_html_report(rendered, tmp_path):
         assert image in text and (tmp_path / image).stat().st_size > 0
 
 
+@not_when_updating
 @pytest.mark.slow
 def test_figure_has_four_captioned_tiles(rendered, tmp_path):
     images = {case: rendered / figure.image_name(*case) for case in CASES}
