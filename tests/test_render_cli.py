@@ -48,3 +48,13 @@ def test_unwritable_output_folder_fails_with_a_message(capsys, tmp_path):
     assert status != 0
     assert f"output folder {blocker / 'out'} cannot be written" in capsys.readouterr().err
     assert not Path(blocker / "out").exists()
+
+
+def test_progress_estimates_samples_and_time_left(monkeypatch):
+    clock = iter([100.0, 105.0, 110.0, 112.0, 116.0])  # start, line, sample 0, sample 1, line
+    monkeypatch.setattr(render.time, "monotonic", lambda: next(clock))
+    progress = render.Progress("rock_uniform")
+    assert "rock_uniform: preparing (compiling shaders), 5 s elapsed" in progress.line()
+    progress.on_stats("Mem: 1M | Sample 0/10")
+    progress.on_stats("Remaining: 00:00.01 | Mem: 1M | Sample 1/10")
+    assert "rock_uniform: about 3/10 samples, 16 s elapsed, about 14 s left" in progress.line()
