@@ -37,11 +37,13 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--check", action="store_true",
                         help="exit 1, naming the files, when osl/ differs from the generator's output")
     parser.add_argument("--json", action="store_true", help="stats: print one JSON object")
-    parser.add_argument("--queries", type=int, default=2000, help="stats: queries per case")
+    parser.add_argument("--queries", type=int, default=1000, help="stats: queries per case")
+    parser.add_argument("--dimensions", type=int, nargs="+", default=[2, 3, 4],
+                        choices=[2, 3, 4], help="stats: which dimensions to measure")
     args = parser.parse_args(argv)
     if args.command == "stats":
         from .stats import visit_statistics, format_table
-        result = visit_statistics(args.queries)
+        result = visit_statistics(args.queries, dimensions=tuple(args.dimensions))
         print(json.dumps(result, indent=1) if args.json else format_table(result))
         return 0 if all_zero_wrong(result) else 1
     if args.check:

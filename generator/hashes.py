@@ -138,21 +138,23 @@ def n_outputs(kind: str, d: int) -> int:
 # Python evaluation with exact 32-bit signed semantics
 
 
-def _wrap(x):
-    return ((np.asarray(x, dtype=np.int64) + 2**31) & 0xFFFFFFFF) - 2**31
-
-
 class I32:
-    """A NumPy int array that behaves like OSL's 32-bit signed int."""
+    """A NumPy int32 array that behaves like OSL's 32-bit signed int (NumPy's int32
+    arithmetic wraps around like the hardware)."""
 
     __slots__ = ("v",)
 
     def __init__(self, v):
-        self.v = _wrap(v.v if isinstance(v, I32) else v)
+        self.v = v
+
+    @classmethod
+    def of(cls, x) -> "I32":
+        """Wrap any integers (Python or NumPy, any width) to 32 bits."""
+        return cls(np.asarray(x, dtype=np.int64).astype(np.int32))
 
     @staticmethod
     def _val(x):
-        return x.v if isinstance(x, I32) else np.int64(x)
+        return x.v if isinstance(x, I32) else np.int32(x)
 
     def __add__(self, o): return I32(self.v + self._val(o))
     __radd__ = __add__
@@ -166,12 +168,12 @@ class I32:
     __rand__ = __and__
     def __rshift__(self, k): return I32(self.v >> self._val(k))
     def __lshift__(self, k): return I32(self.v << self._val(k))
-    def __le__(self, o): return I32((self.v <= self._val(o)).astype(np.int64))
+    def __le__(self, o): return I32((self.v <= self._val(o)).astype(np.int32))
 
     def __truediv__(self, o):  # C division: truncates toward zero
         a, b = self.v, self._val(o)
         q = np.abs(a) // np.abs(b)
-        return I32(np.where((a < 0) != (b < 0), -q, q))
+        return I32(np.where((a < 0) != (b < 0), -q, q).astype(np.int32))
 
     def __mod__(self, o):  # C remainder: sign of the dividend
         return I32(self.v - (self / o).v * self._val(o))
@@ -190,13 +192,16 @@ def run(hdef: HashDef, *args) -> list[np.ndarray]:
     """Evaluate a hash on int arrays; returns its outputs as int64 arrays."""
     env = {"lsr": _lsr}
     for name, a in zip(hdef.inputs, args):
-        env[name] = I32(a)
-    exec(_compiled(hdef), {"__builtins__": {}}, env)  # noqa: S102 - our own constant text
-    return [env[o].v for o in hdef.outputs]
+        env[name] = I32.of(a)
+    with np.errstate(over="ignore"):
+        exec(_compiled(hdef), {"__builtins__": {}}, env)  # noqa: S102 - our own constant text
+    return [env[o].v.astype(np.int64) for o in hdef.outputs]
 
 
 def key_extra(seed, level, salt) -> np.ndarray:
-    return (I32(seed) * 805306457 + I32(level) * 12582917 + I32(salt) * 402653189).v
+    with np.errstate(over="ignore"):
+        return (I32.of(seed) * 805306457 + I32.of(level) * 12582917
+                + I32.of(salt) * 402653189).v.astype(np.int64)
 
 
 def cell_hash(kind: str, cells, level, seed, salt) -> list[np.ndarray]:
@@ -205,7 +210,7 @@ def cell_hash(kind: str, cells, level, seed, salt) -> list[np.ndarray]:
     extra = key_extra(seed, level, salt)
     hdef = HASHES[(kind, d)]
     if kind == "pcg" and d == 4:
-        args = [cells[0], cells[1], cells[2], (I32(cells[3]) ^ I32(extra)).v]
+        args = [cells[0], cells[1], cells[2], (I32.of(cells[3]) ^ I32.of(extra)).v]
     else:
         args = list(cells) + [extra]
     return run(hdef, *args)

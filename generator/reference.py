@@ -26,6 +26,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -283,15 +284,12 @@ def _to_real(offsets_can: np.ndarray, perm, signs) -> np.ndarray:
 
 def _child_bits(order: np.ndarray, perm, signs) -> np.ndarray:
     """Canonical child indices in visiting order -> real child bit offsets (m, 2^d, d)."""
-    m, d = perm.shape
-    out = np.zeros((m, len(order), d), dtype=np.int64)
-    rows = np.arange(m)
-    for j, c in enumerate(order):
-        for k in range(d):
-            bit = (int(c) >> k) & 1
-            axis = perm[:, k]
-            out[rows, j, axis] = np.where(signs[rows, axis] > 0, bit, 1 - bit)
-    return out
+    d = perm.shape[1]
+    bits = (np.asarray(order)[:, None] >> np.arange(d)[None]) & 1       # (2^d, d) canonical
+    sign_can = np.take_along_axis(signs, perm, axis=1)[:, None, :]       # (m, 1, d)
+    real_can = np.where(sign_can > 0, bits[None], 1 - bits[None])        # by canonical axis
+    inverse = np.argsort(perm, axis=1)[:, None, :]                       # real axis -> k
+    return np.take_along_axis(real_can, np.broadcast_to(inverse, real_can.shape), axis=2)
 
 
 def _no_children(m: int, d: int) -> np.ndarray:
@@ -339,7 +337,9 @@ def _neighborhood_worley(search: Search, cells, level, u):
     return _canonical_frame(u)[2]
 
 
+@lru_cache(maxsize=None)
 def _ring_offsets(d: int, r: int) -> np.ndarray:
+    """Offsets of Chebyshev norm r, in the OSL's loop order (axis 0 outermost)."""
     return np.array([o for o in itertools.product(range(-r, r + 1), repeat=d)
                      if max(abs(c) for c in o) == r], dtype=np.int64).reshape(-1, d)
 
@@ -363,13 +363,18 @@ def _extend(search: Search, level, a) -> None:
             idx, c0, m0, visited_here = idx[keep], c0[keep], m0[keep], visited_here[keep]
         if not len(idx):
             return
-        for o in _ring_offsets(d, r):
-            corner = all(abs(c) == 2 for c in o)
-            todo = ~visited_here if (r <= 2 and not corner) else np.ones(len(idx), bool)
-            cells = c0 + o
-            todo &= search.box_value(idx, cells, np.zeros(len(idx), np.int64)) < search.fn[idx]
+        ring = _ring_offsets(d, r)
+        # cells farther than F_n now stay farther (F_n only shrinks): filter them at once
+        cells = c0[:, None, :] + ring[None]
+        box = search.box_value(np.repeat(idx, len(ring)), cells.reshape(-1, d),
+                               np.zeros(len(idx) * len(ring), np.int64)).reshape(len(idx), -1)
+        needed = box < search.fn[idx][:, None]
+        inner = (np.abs(ring).max(axis=1) <= 2) & ~(np.abs(ring) == 2).all(axis=1)
+        needed &= ~(visited_here[:, None] & inner[None])
+        for j in np.nonzero(needed.any(axis=0))[0]:
+            todo = needed[:, j] & (box[:, j] < search.fn[idx])
             rows = np.nonzero(todo)[0]
-            search.visit_cell(idx[rows], cells[rows], np.zeros(len(rows), np.int64),
+            search.visit_cell(idx[rows], cells[rows, j], np.zeros(len(rows), np.int64),
                               _identity_child_bits(len(rows), d))
 
 

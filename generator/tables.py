@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -73,7 +73,7 @@ class Tables:
     def neighbor_id(self, offset) -> int:
         return self._ids[tuple(int(c) for c in offset)]
 
-    @property
+    @cached_property
     def _ids(self) -> dict:
         return {tuple(int(c) for c in o): i for i, o in enumerate(self.neighbors)}
 
@@ -93,15 +93,20 @@ def region_of(u: np.ndarray) -> np.ndarray:
 
 
 def _permutation_index(perm: np.ndarray, d: int) -> np.ndarray:
-    lookup = {p: i for i, p in enumerate(itertools.permutations(range(d)))}
+    lookup = {p: i for i, p in enumerate(_permutations(d))}
     flat = perm.reshape(-1, d)
     idx = np.array([lookup[tuple(int(x) for x in row)] for row in flat], dtype=np.int64)
     return idx.reshape(perm.shape[:-1])
 
 
+@lru_cache(maxsize=None)
+def _permutations(d: int) -> tuple:
+    return tuple(itertools.permutations(range(d)))
+
+
 def region_transform(region: int, d: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
     """(perm, signs) of a region: canonical axis k is real axis perm[k] with sign signs[perm[k]]."""
-    perm = list(itertools.permutations(range(d)))[region >> d]
+    perm = _permutations(d)[region >> d]
     signs = tuple(-1 if (region >> i) & 1 else 1 for i in range(d))
     return perm, signs
 
@@ -123,6 +128,10 @@ def box_chebyshev(u: np.ndarray, offset) -> float:
         elif oi < 0:
             gaps.append(ui - oi - 1)
     return max(gaps)
+
+
+def _base5(offsets: np.ndarray) -> np.ndarray:
+    return ((offsets + 2) * 5 ** np.arange(offsets.shape[-1])).sum(axis=-1)
 
 
 def _canonical_centre(d: int) -> np.ndarray:
@@ -149,19 +158,27 @@ def tables(d: int) -> Tables:
     others = [o for o in itertools.product(range(-2, 3), repeat=d)
               if any(o) and not _is_excluded_corner(o) and o not in primaries]
     neighbors = primaries + sorted(others)
-    ids = {o: i for i, o in enumerate(neighbors)}
     n_prim = len(primaries)
 
     centre = _canonical_centre(d)
     canonical = sorted(range(len(neighbors)),
                        key=lambda i: _sort_key(centre, neighbors[i], i >= n_prim, i))
-    perms = tuple(itertools.permutations(range(d)))
+    perms = _permutations(d)
     n_regions = len(perms) << d
     orders = np.empty((n_regions, len(neighbors)), dtype=np.int64)
     centres = np.empty((n_regions, d))
+    offsets = np.array(neighbors, dtype=np.int64)[canonical]
+    id_of_code = np.full(5 ** d, -1, dtype=np.int64)  # offset -> id, offsets coded in base 5
+    id_of_code[_base5(np.array(neighbors))] = np.arange(len(neighbors))
     for r in range(n_regions):
-        orders[r] = [ids[canonical_to_real(neighbors[i], r, d)] for i in canonical]
-        centres[r] = 0.5 + np.array(canonical_to_real(centre - 0.5, r, d))
+        perm, signs = region_transform(r, d)
+        real = np.zeros_like(offsets)
+        real_centre = np.zeros(d)
+        for k in range(d):
+            real[:, perm[k]] = signs[perm[k]] * offsets[:, k]
+            real_centre[perm[k]] = signs[perm[k]] * (centre[k] - 0.5)
+        orders[r] = id_of_code[_base5(real)]
+        centres[r] = 0.5 + real_centre
 
     worley = sorted(range(len(neighbors)), key=lambda i: _worley_key(neighbors[i], i))
 

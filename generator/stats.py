@@ -1,0 +1,86 @@
+"""Visit statistics: cells whose feature point is computed per query, by method.
+
+``oracle`` counts the leaves whose box lies nearer to the query (in its metric) than the
+true F_n: any exact method must compute those. ``wrong`` counts queries where a
+traversal differs from brute force (must be 0); ``wrong_without_extension`` is the same
+for the optimal order without the exactness ring search (what the paper's loop gives).
+"""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from .oracle import brute_force
+from .reference import Settings, query_points, sanitize, search
+from .tables import DIMENSIONS, tables
+
+GRIDS = {"uniform": 0, "adaptive": 1}
+
+
+def random_queries(n: int, seed: int = 7) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-50.0, 50.0, (n, 3)), rng.uniform(-50.0, 50.0, n)
+
+
+def compare_case(settings: Settings, vectors, w) -> dict:
+    s = sanitize(settings)
+    q = query_points(vectors, w, s)
+    truth, _, _, oracle_visits = brute_force(q, s)
+    row = {"oracle": float(oracle_visits.mean())}
+    for name, traversal, exact in (("optimal", 0, True), ("worley", 1, True),
+                                   ("optimal_without_extension", 0, False)):
+        found = search(q, sanitize(Settings(**{**s.__dict__, "traversal": traversal})),
+                       exact=exact)
+        wrong = int((found.best != truth).any(axis=1).sum())
+        if exact:
+            row[name] = float(found.visits.mean())
+            row.setdefault("wrong", 0)
+            row["wrong"] += wrong
+        else:
+            row["wrong_without_extension"] = wrong
+    return row
+
+
+def _case(args) -> dict:
+    d, grid, n, metric, queries = args
+    vectors, w = random_queries(queries)
+    return compare_case(Settings(dimensions=d, feature=n - 1, grid=grid, metric=metric,
+                                 max_depth=2), vectors, w)
+
+
+def visit_statistics(queries: int = 1000, metric: int = 0, dimensions=DIMENSIONS) -> dict:
+    result = {"queries": queries, "metric": metric, "visits": {}, "neighbors": {},
+              "primaries": {}, "regions": {}}
+    cases = [(d, grid, n, metric, queries) for d in dimensions for grid in GRIDS.values()
+             for n in range(1, 5)]
+    # the slow 4D cases first, spread over the cores
+    ordered = sorted(cases, reverse=True)
+    with ProcessPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        rows = dict(zip(ordered, pool.map(_case, ordered)))
+    for d in DIMENSIONS:
+        T = tables(d)
+        result["neighbors"][str(d)] = T.n_neighbors
+        result["primaries"][str(d)] = T.n_primaries
+        result["regions"][str(d)] = T.n_regions
+        if d not in dimensions:
+            continue
+        result["visits"][str(d)] = {
+            grid_name: {f"F{n}": rows[(d, grid, n, metric, queries)] for n in range(1, 5)}
+            for grid_name, grid in GRIDS.items()}
+    return result
+
+
+def format_table(result: dict) -> str:
+    lines = [f"Mean cells whose feature point is computed per query ({result['queries']} queries, "
+             "Euclidean, adaptive max depth 2, split probability 0.5)", "",
+             "| d | grid | n | optimal | worley | oracle | optimal/worley | wrong | wrong w/o extension |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for d, grids in result["visits"].items():
+        for grid, cases in grids.items():
+            for n, c in cases.items():
+                lines.append(f"| {d} | {grid} | {n} | {c['optimal']:.2f} | {c['worley']:.2f} | "
+                             f"{c['oracle']:.2f} | {c['optimal'] / c['worley']:.2f} | {c['wrong']} | "
+                             f"{c['wrong_without_extension']} |")
+    return "\n".join(lines)

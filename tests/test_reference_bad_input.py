@@ -1,0 +1,81 @@
+"""Bad input gives defined, finite, documented results (the shader does the same)."""
+import numpy as np
+import pytest
+
+from generator.reference import EXPONENT_RANGE, MAX_DEPTH, Settings, evaluate, sanitize
+
+RNG = np.random.default_rng(2)
+V = RNG.uniform(-3, 3, (200, 3))
+W = RNG.uniform(-3, 3, 200)
+
+
+def _finite(out):
+    for name, value in out.items():
+        assert np.all(np.isfinite(value)), name
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_coordinates_are_taken_as_the_origin(bad):
+    v = V.copy()
+    v[:50, 1] = bad
+    for d in (2, 3, 4):
+        s = Settings(dimensions=d, feature=2, grid=1)
+        out = evaluate(v, W, s)
+        _finite(out)
+        fixed = v.copy()
+        fixed[:50, 1] = 0.0
+        assert np.array_equal(out["distance"], evaluate(fixed, W, s)["distance"])
+
+
+def test_huge_coordinates_give_finite_deterministic_values():
+    v = V + 1e7
+    for d in (2, 3, 4):
+        s = Settings(dimensions=d, feature=3)
+        a, b = evaluate(v, W + 1e7, s), evaluate(v, W + 1e7, s)
+        _finite(a)
+        assert np.array_equal(a["distance"], b["distance"])
+
+
+def test_scale_zero_is_the_value_at_the_origin_and_negative_scale_mirrors():
+    out = evaluate(V, W, Settings(scale=0.0))
+    _finite(out)
+    assert np.all(out["distance"] == out["distance"][0])
+    assert np.all(out["position"] == 0.0)
+    mirrored = evaluate(-V, W, Settings(scale=5.0))["distance"]
+    assert np.allclose(evaluate(V, W, Settings(scale=-5.0))["distance"], mirrored)
+
+
+def test_randomness_zero_puts_points_at_cell_centres():
+    q = V * 5.0
+    nearest_centre = np.floor(q) + 0.5
+    expected = np.linalg.norm(q - nearest_centre, axis=1)
+    for r in (0.0, -1.0):
+        out = evaluate(V, W, Settings(randomness=r))
+        assert np.allclose(out["distance"], expected, atol=1e-6)
+    assert np.array_equal(evaluate(V, W, Settings(randomness=7.0))["distance"],
+                          evaluate(V, W, Settings(randomness=1.0))["distance"])
+
+
+@pytest.mark.parametrize("given, means", [
+    (dict(dimensions=7), dict(dimensions=3)), (dict(dimensions=-2), dict(dimensions=3)),
+    (dict(feature=12), dict(feature=4)), (dict(feature=-3), dict(feature=0)),
+    (dict(metric=9), dict(metric=0)), (dict(hash=5), dict(hash=0)),
+    (dict(grid=1, max_depth=40), dict(grid=1, max_depth=MAX_DEPTH)),
+    (dict(grid=1, max_depth=-4), dict(grid=1, max_depth=0)),
+    (dict(metric=3, exponent=0.0), dict(metric=3, exponent=EXPONENT_RANGE[0])),
+    (dict(metric=3, exponent=-2.0), dict(metric=3, exponent=EXPONENT_RANGE[0])),
+    (dict(metric=3, exponent=1e9), dict(metric=3, exponent=EXPONENT_RANGE[1])),
+    (dict(grid=1, split_probability=3.0), dict(grid=1, split_probability=1.0)),
+])
+def test_out_of_range_settings_mean_the_nearest_valid_ones(given, means):
+    assert sanitize(Settings(**given)) == sanitize(Settings(**means))
+    out = evaluate(V, W, Settings(**given))
+    _finite(out)
+    assert np.array_equal(out["distance"], evaluate(V, W, Settings(**means))["distance"])
+
+
+def test_seed_changes_the_pattern_and_settings_do_not_leak_between_calls():
+    a = evaluate(V, W, Settings(seed=0))["distance"]
+    b = evaluate(V, W, Settings(seed=1))["distance"]
+    assert np.mean(a == b) < 0.1
+    assert np.array_equal(a, evaluate(V, W, Settings(seed=0))["distance"])
