@@ -177,10 +177,10 @@ def _dimension_osl(d: int) -> str:
         f"int s = axis[{i}]; axis[{i}] = axis[{j}]; axis[{j}] = s; }}"
         for i, j in sort_pairs)
 
-    ring_loops_open = "".join(
-        "    " * (i + 2) + f"for (int o{i} = -r; o{i} <= r; o{i}++) {{\n" for i in range(d))
-    ring_loops_close = "".join("    " * (i + 2) + "}\n" for i in reversed(range(d)))
-    ring_indent = "    " * (d + 2)
+    # the ring's cells by one flat loop over the (2r+1)^d block: small code, quick to JIT
+    strides = ["t"] + [f"(t / {'(' if i > 1 else ''}{' * '.join(['side'] * i)}{')' if i > 1 else ''})"
+                       for i in range(1, d)]
+    ring_decode = "\n".join(f"            int o{i} = {strides[i]} % side - r;" for i in range(d))
 
     return f"""
 // ---- {d}D ---------------------------------------------------------------------------
@@ -365,16 +365,19 @@ void search_{d}d(CellularParams P, {fparams_q}, output Best B)
     for (int r = 0; r <= P.ring_limit; r++) {{
         if (r >= 1 && B.value[P.n - 1] <= chebyshev_bound(P, float(r - 1) + m0))
             break;
-{ring_loops_open}{ring_indent}int ring = {_nested("max", [f"abs(o{i})" for i in range(d)])};
-{ring_indent}if (ring != r)
-{ring_indent}    continue;
-{ring_indent}int corner = {" && ".join(f"abs(o{i}) == 2" for i in range(d))};
-{ring_indent}if (level == 0 && r <= 2 && !corner)
-{ring_indent}    continue;  // visited in step 2
-{ring_indent}if (box_value_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0) >= B.value[P.n - 1])
-{ring_indent}    continue;
-{ring_indent}visit_cell_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0, -1, identity, zero, B);
-{ring_loops_close}    }}
+        int side = 2 * r + 1;
+        for (int t = 0; t < {"*".join(["side"] * d)}; t++) {{
+{ring_decode}
+            if ({_nested("max", [f"abs(o{i})" for i in range(d)])} != r)
+                continue;
+            int corner = {" && ".join(f"abs(o{i}) == 2" for i in range(d))};
+            if (level == 0 && r <= 2 && !corner)
+                continue;  // visited in step 2
+            if (box_value_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0) >= B.value[P.n - 1])
+                continue;
+            visit_cell_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0, -1, identity, zero, B);
+        }}
+    }}
 }}
 
 void cellular_{d}d(CellularParams P, {fparams_q}, output float distance, output color col,

@@ -339,9 +339,10 @@ def _neighborhood_worley(search: Search, cells, level, u):
 
 @lru_cache(maxsize=None)
 def _ring_offsets(d: int, r: int) -> np.ndarray:
-    """Offsets of Chebyshev norm r, in the OSL's loop order (axis 0 outermost)."""
-    return np.array([o for o in itertools.product(range(-r, r + 1), repeat=d)
-                     if max(abs(c) for c in o) == r], dtype=np.int64).reshape(-1, d)
+    """Offsets of Chebyshev norm r, in the OSL's loop order (axis 0 fastest)."""
+    block = (tuple(reversed(o)) for o in itertools.product(range(-r, r + 1), repeat=d))
+    return np.array([o for o in block if max(abs(c) for c in o) == r],
+                    dtype=np.int64).reshape(-1, d)
 
 
 def _extend(search: Search, level, a) -> None:
