@@ -11,9 +11,11 @@ compile + JIT of a first render), a scaling table, and the targets of issue 6. W
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import platform
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -48,6 +50,8 @@ def parse_args(argv=None):
                     "every configuration renders and the tables print")
     ap.add_argument("--json", action="store_true", help="print JSON instead of markdown")
     ap.add_argument("--save", type=Path, metavar="FILE", help="also write the JSON to FILE")
+    ap.add_argument("--from-json", type=Path, metavar="FILE",
+                    help="print the tables of a run saved with --save, without rendering")
     ap.add_argument("--only", action="append", default=[], metavar="TEXT",
                     help="keep configurations whose name contains TEXT (repeatable); "
                     "the empty shaders and the baselines of those kept always run")
@@ -152,9 +156,20 @@ def scenes_available() -> bool:
     return (REPO / "renders" / "scenes.py").exists()
 
 
-def main(argv=None) -> int:
-    args = parse_args(argv)
+def shader_identity(spec: dict) -> str:
+    """Which Cellular Noise source was measured: its last commit and a content digest."""
+    path = Path(spec.get("cellular_osl") or REPO / "osl" / "cellular_noise.osl")
+    digest = hashlib.sha1(path.read_bytes()).hexdigest()[:10]
+    log = subprocess.run(["git", "log", "-1", "--format=%h", "--", str(path)], cwd=REPO,
+                         capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "diff", "--quiet", "--", str(path)], cwd=REPO).returncode
+    return f"{path.name} (last commit {log or '?'}{', modified' if dirty else ''}, sha1 {digest})"
+
+
+def measure(args) -> dict:
+    """Render everything and return the payload that --json prints and --save writes."""
     spec = workload(args)
+    shader = shader_identity(spec)
     scene_cfgs = C.scene_configs() if scenes_available() else []
     chosen = select(C.noise_configs(spec["nodes"], spec["nodes_4d"]) + scene_cfgs, args.only)
     spec["configs"] = [c for c in chosen if c["kind"] != "scene"]
@@ -165,20 +180,27 @@ def main(argv=None) -> int:
     table_rows = report.rows(spec["configs"], out["results"],
                              spec["resolution"] ** 2 * spec["samples"])
     scene_rows = report.scene_rows([c for c in chosen if c["kind"] == "scene"], scene_results)
-    checks = report.targets(table_rows)
-    about = describe(spec, out["blender"])
-    payload = dict(about=about, workload={k: v for k, v in spec.items() if k != "configs"},
-                   blender=out["blender"], machine=machine(), rows=table_rows,
-                   scenes=scene_rows, scenes_note=scene_note, targets=checks)
+    return dict(about=describe(spec, out["blender"]) + " Shader: " + shader + ".",
+                workload={k: v for k, v in spec.items() if k != "configs"},
+                blender=out["blender"], machine=machine(), rows=table_rows, scenes=scene_rows,
+                scenes_note=scene_note, targets=report.targets(table_rows))
+
+
+def markdown(payload: dict) -> str:
+    return "\n\n".join([
+        payload["about"], report.main_table(payload["rows"]),
+        report.scaling_tables(payload["rows"]),
+        "Targets (issue 6), net times, same run:\n" + report.targets_text(payload["targets"]),
+        "Production scenes (paper Table 2 style): " + payload["scenes_note"],
+        report.scene_table(payload["scenes"]) if payload["scenes"] else ""])
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    payload = json.loads(args.from_json.read_text()) if args.from_json else measure(args)
     if args.save:
         args.save.write_text(json.dumps(payload, indent=1))
-    if args.json:
-        print(json.dumps(payload, indent=1))
-        return 0
-    print("\n\n".join([about, report.main_table(table_rows), report.scaling_tables(table_rows),
-                       "Targets (issue 6), net times, same run:\n" + report.targets_text(checks),
-                       "Production scenes (paper Table 2 style): " + scene_note,
-                       report.scene_table(scene_rows) if scene_rows else ""]))
+    print(json.dumps(payload, indent=1) if args.json else markdown(payload))
     return 0
 
 
