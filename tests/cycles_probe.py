@@ -420,6 +420,9 @@ def _read_exr(path, lay):
 # ------------------------------------------------------- comparison with the reference ----
 
 DISTANCE_TOLERANCE = 1e-4   # absolute, in cell units
+# OSL's pow() is a fast approximation: a Minkowski distance sums d powers and takes a
+# 1/p power of the sum, so with p < 1 its error reached 1.6e-4 at distance 0.7 (measured).
+MINKOWSKI_TOLERANCE = 5e-4  # relative to max(1, distance)
 ROUNDING_TOLERANCE = 1e-5   # relative (absolute near 0) for Position, W, Color, Random
 # reference output key -> probe result key
 OUTPUT_KEYS = {"distance": "Distance", "color": "Color", "position": "Position",
@@ -526,7 +529,12 @@ def compare(values: dict, settings: dict, ref: dict | None = None) -> Comparison
     # of the same cell is never a tie.
     other_cell = exact["Color"] | exact["Random"]
     ties = other_cell & tie_queries(values, ref, settings)
-    bad = {"Distance": differs(values["Distance"], ref["Distance"], DISTANCE_TOLERANCE, False)}
+    from generator.reference import MINKOWSKI, sanitize
+    if sanitize(reference_settings(settings)).metric == MINKOWSKI:
+        distance_bad = differs(values["Distance"], ref["Distance"], MINKOWSKI_TOLERANCE, True)
+    else:
+        distance_bad = differs(values["Distance"], ref["Distance"], DISTANCE_TOLERANCE, False)
+    bad = {"Distance": distance_bad}
     bad.update({name: mask & ~ties for name, mask in exact.items()})
     return Comparison(settings, bad, ties, values, ref)
 
