@@ -337,7 +337,10 @@ void search_{d}d(CellularParams P, {fparams_q}, output Best B)
 {lines("            gap = max(gap, o{i} > 0 ? float(o{i}) - u{i} : (o{i} < 0 ? u{i} - float(o{i}) - 1.0 : 0.0));")}
             if (B.value[P.n - 1] <= chebyshev_bound(P, gap * size))
                 continue;
-            visit_neighbor_{d}d(P, {q_args}, {", ".join(f"c{i} + o{i}" for i in range(d))}, level, -1, identity, zero, B);
+            if (P.depth == 0)  // uniform grid: every cell is a leaf (lets OSL drop the tree code)
+                candidate_{d}d(P, {q_args}, {", ".join(f"c{i} + o{i}" for i in range(d))}, 0, B);
+            else
+                visit_neighbor_{d}d(P, {q_args}, {", ".join(f"c{i} + o{i}" for i in range(d))}, level, -1, identity, zero, B);
         }}
     }} else {{
         int k = 0;
@@ -349,8 +352,11 @@ void search_{d}d(CellularParams P, {fparams_q}, output Best B)
                 int packed = order_{d}d(k);
 {unpack("                ")}
 {transform("o", "n", "c{i}", "                ")}
-                visit_neighbor_{d}d(P, {q_args}, {_c("n", d)}, level,
-                                   {words} * (packed >> {NEIGHBOR_ID_SHIFT}), M, F, B);
+                if (P.depth == 0)
+                    candidate_{d}d(P, {q_args}, {_c("n", d)}, 0, B);
+                else
+                    visit_neighbor_{d}d(P, {q_args}, {_c("n", d)}, level,
+                                       {words} * (packed >> {NEIGHBOR_ID_SHIFT}), M, F, B);
             }}
         }}
     }}
@@ -375,7 +381,10 @@ void search_{d}d(CellularParams P, {fparams_q}, output Best B)
                 continue;  // visited in step 2
             if (box_value_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0) >= B.value[P.n - 1])
                 continue;
-            visit_cell_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0, -1, identity, zero, B);
+            if (P.depth == 0)
+                candidate_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0, B);
+            else
+                visit_cell_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0, -1, identity, zero, B);
         }}
     }}
 }}
