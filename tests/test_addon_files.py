@@ -5,7 +5,7 @@ import pytest
 
 from test_addon_common import run_scene
 
-pytestmark = [pytest.mark.bpy45, pytest.mark.slow]
+pytestmark = [pytest.mark.slow]
 
 MAKE_FILES = r'''
 from addon import node_group
@@ -112,6 +112,7 @@ report(result)
 '''
 
 
+@pytest.mark.bpy45
 def test_farm_file_renders_identically_without_the_addon(tmp_path):
     out = f"OUT = {str(tmp_path)!r}\n"
     assert run_scene(out + MAKE_FILES) == ["ok"]
@@ -156,8 +157,9 @@ def test_file_from_45_opens_in_5x(tmp_path):
     """An artist moving from the 4.5 LTS: Int settings keep working and stay editable."""
     from bpy_runner import bpy_version
     python45 = _bpy45_python()
-    if bpy_version() < (5, 0) or python45 is None:
-        pytest.skip("needs bpy 5.x here and the bpy 4.5 venv (.venv-bpy45 or CELLULAR_BPY45_PYTHON)")
+    assert bpy_version() >= (5, 0), "runs in the bpy 5.x pass only (not marked bpy45)"
+    if python45 is None:
+        pytest.skip("needs the bpy 4.5 venv (make venv creates .venv-bpy45) or CELLULAR_BPY45_PYTHON")
     out = f"OUT = {str(tmp_path)!r}\n"
     assert run_scene(out + r'''
 import addon
