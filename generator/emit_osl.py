@@ -119,9 +119,7 @@ def _tables_osl(d: int) -> str:
     canonical = T.canonical_order
     order = [_pack_offset(T.neighbors[n]) | (int(n) << NEIGHBOR_ID_SHIFT) for n in canonical]
     worley = [_pack_offset(T.neighbors[n]) for n in T.worley_order]
-    # primaries split the canonical order into segments; segment j starts at primary j
     starts = [k for k, n in enumerate(canonical) if T.is_primary(n)]
-    ends = starts[1:] + [len(canonical)]
     base, sign, axis = [], [], []
     for k in starts:
         o = T.neighbors[canonical[k]]
@@ -135,8 +133,8 @@ def _tables_osl(d: int) -> str:
         f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n",
         f"// Optimal order of the canonical region: offsets (3 bits each, +2) | neighbor id << {NEIGHBOR_ID_SHIFT}.\n",
         _int_array(f"order_{d}d", order),
-        "// Segment j of the order starts at primary j, whose threshold is BASE + SIGN * a[AXIS].\n",
-        _int_array(f"segment_end_{d}d", ends),
+        "// Position of primary j in the order; its threshold is base + sign * a[axis].\n",
+        _int_array(f"primary_at_{d}d", starts),
         _float_array(f"primary_base_{d}d", base),
         _float_array(f"primary_sign_{d}d", sign),
         _int_array(f"primary_axis_{d}d", axis),
@@ -322,70 +320,88 @@ void search_{d}d(CellularParams P, {fparams_q}, output Best B)
     int M[16];
     int F[4];
     int identity[16];
-    int zero[4];
     for (int k = 0; k < 16; k++) {{ M[k] = 0; identity[k] = (k % 5 == 0) ? 1 : 0; }}
-    for (int k = 0; k < 4; k++) zero[k] = 0;
 {lines("    M[4 * {i} + axis[{i}]] = int(sgn[axis[{i}]]);")}
 {lines("    F[{i}] = sgn[{i}] < 0.0 ? 1 : 0;")}
 
-    // 2. the radius-2 neighborhood at the leaf level
-    if (P.traversal == 1) {{
-        for (int k = 0; k < {T.n_neighbors}; k++) {{
-            int packed = worley_{d}d(k);
-{unpack("            ")}
-            float gap = 0.0;
-{lines("            gap = max(gap, o{i} > 0 ? float(o{i}) - u{i} : (o{i} < 0 ? u{i} - float(o{i}) - 1.0 : 0.0));")}
-            if (B.value[P.n - 1] <= chebyshev_bound(P, gap * size))
-                continue;
-            if (P.depth == 0)  // uniform grid: every cell is a leaf (lets OSL drop the tree code)
-                candidate_{d}d(P, {q_args}, {", ".join(f"c{i} + o{i}" for i in range(d))}, 0, B);
-            else
-                visit_neighbor_{d}d(P, {q_args}, {", ".join(f"c{i} + o{i}" for i in range(d))}, level, -1, identity, zero, B);
-        }}
-    }} else {{
-        int k = 0;
-        for (int j = 0; j < {T.n_primaries}; j++) {{
-            float t = primary_base_{d}d(j) + primary_sign_{d}d(j) * a[primary_axis_{d}d(j)];
-            if (B.value[P.n - 1] <= chebyshev_bound(P, t * size))
-                break;
-            for (; k < segment_end_{d}d(j); k++) {{
-                int packed = order_{d}d(k);
-{unpack("                ")}
-{transform("o", "n", "c{i}", "                ")}
-                if (P.depth == 0)
-                    candidate_{d}d(P, {q_args}, {_c("n", d)}, 0, B);
-                else
-                    visit_neighbor_{d}d(P, {q_args}, {_c("n", d)}, level,
-                                       {words} * (packed >> {NEIGHBOR_ID_SHIFT}), M, F, B);
-            }}
-        }}
+    // Steps 2 and 3 run as one loop so that the visit at its end is inlined once (small
+    // code, quick to optimise and JIT). Phase 0: the radius-2 neighborhood at the leaf
+    // level, in the optimal order (stop before a primary once F_n <= its threshold) or in
+    // Worley's order (skip a cell once F_n <= the distance to its box). Phase 1, only if
+    // F_n exceeds the distance to everything outside it (the 2^d corners and ring 3):
+    // level-0 cells ring by ring, until the ring's lower bound reaches F_n.
+    if (P.traversal == 1) {{  // Worley's table holds real offsets
+        for (int i = 0; i < 16; i++) M[i] = identity[i];
+        for (int i = 0; i < 4; i++) F[i] = 0;
     }}
-
-    // 3. exactness: beyond the neighborhood (2^d corners, ring 3), level-0 rings
     float outside = min(1.5 - a[{d - 1}], 2.5 - a[0]) * size;
-    if (B.value[P.n - 1] <= chebyshev_bound(P, outside))
-        return;
 {lines("    int z{i} = int(floor(q{i}));")}
     float m0 = 1.0;
 {lines("    m0 = min(m0, min(q{i} - float(z{i}), 1.0 - (q{i} - float(z{i}))));")}
-    for (int r = 0; r <= P.ring_limit; r++) {{
-        if (r >= 1 && B.value[P.n - 1] <= chebyshev_bound(P, float(r - 1) + m0))
-            break;
-        int side = 2 * r + 1;
-        for (int t = 0; t < {"*".join(["side"] * d)}; t++) {{
+    int phase = 0;
+    int pos = 0;   // phase 0: position in the order
+    int prim = 0;  // phase 0: the next primary neighbor
+    int r = 0;     // phase 1: ring, and position t in its (2r + 1)^d block
+    int t = 0;
+    int side = 1;
+    while (phase < 2) {{
+{lines("        int x{i};")}
+        int lev = 0;
+        int order_at = -1;
+        if (phase == 0) {{
+            if (pos == {T.n_neighbors}) {{
+                phase = B.value[P.n - 1] <= chebyshev_bound(P, outside) ? 2 : 1;
+                for (int i = 0; i < 16; i++) M[i] = identity[i];  // level-0 cells: real frame
+                for (int i = 0; i < 4; i++) F[i] = 0;
+                continue;
+            }}
+            int packed = P.traversal == 1 ? worley_{d}d(pos) : order_{d}d(pos);
+{unpack("            ")}
+            if (P.traversal == 1) {{
+                float gap = 0.0;
+{lines("                gap = max(gap, o{i} > 0 ? float(o{i}) - u{i} : (o{i} < 0 ? u{i} - float(o{i}) - 1.0 : 0.0));")}
+                pos += 1;
+                if (B.value[P.n - 1] <= chebyshev_bound(P, gap * size))
+                    continue;
+            }} else {{
+                if (prim < {T.n_primaries}) {{
+                    if (pos == primary_at_{d}d(prim)) {{
+                        float threshold = primary_base_{d}d(prim) + primary_sign_{d}d(prim) * a[primary_axis_{d}d(prim)];
+                        prim += 1;
+                        if (B.value[P.n - 1] <= chebyshev_bound(P, threshold * size)) {{
+                            pos = {T.n_neighbors};  // stop: no later neighbor can be nearer
+                            continue;
+                        }}
+                    }}
+                }}
+                pos += 1;
+                order_at = {words} * (packed >> {NEIGHBOR_ID_SHIFT});
+            }}
+{lines("            x{i} = c{i} + " + " + ".join(f"o{k} * M[{4 * k} + {{i}}]" for k in range(d)) + ";")}
+            lev = level;
+        }} else {{
+            if (t == {"*".join(["side"] * d)}) {{
+                r += 1;
+                if (r > P.ring_limit || B.value[P.n - 1] <= chebyshev_bound(P, float(r - 1) + m0))
+                    break;
+                side = 2 * r + 1;
+                t = 0;
+                continue;
+            }}
 {ring_decode}
+            t += 1;
             if ({_nested("max", [f"abs(o{i})" for i in range(d)])} != r)
                 continue;
-            int corner = {" && ".join(f"abs(o{i}) == 2" for i in range(d))};
-            if (level == 0 && r <= 2 && !corner)
-                continue;  // visited in step 2
-            if (box_value_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0) >= B.value[P.n - 1])
+            if (level == 0 && r <= 2 && !({" && ".join(f"abs(o{i}) == 2" for i in range(d))}))
+                continue;  // visited in phase 0 (all but the corners)
+{lines("            x{i} = z{i} + o{i};")}
+            if (box_value_{d}d(P, {q_args}, {X}, 0) >= B.value[P.n - 1])
                 continue;
-            if (P.depth == 0)
-                candidate_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0, B);
-            else
-                visit_cell_{d}d(P, {q_args}, {", ".join(f"z{i} + o{i}" for i in range(d))}, 0, -1, identity, zero, B);
         }}
+        if (P.depth == 0)  // uniform grid: every cell is a leaf (lets OSL drop the tree code)
+            candidate_{d}d(P, {q_args}, {X}, 0, B);
+        else
+            visit_neighbor_{d}d(P, {q_args}, {X}, lev, order_at, M, F, B);
     }}
 }}
 
