@@ -57,48 +57,21 @@ class HashDef:
                 yield line
 
 
-_PCG_MIX4 = """
-v0 += v1 * v3;
-v1 += v2 * v0;
-v2 += v0 * v1;
-v3 += v1 * v2;
-"""
-_PCG_MIX3 = """
-v0 += v1 * v2;
-v1 += v2 * v0;
-v2 += v0 * v1;
-"""
+def _pcg(name: str, mix: tuple) -> HashDef:
+    """PCG3D/PCG4D: an LCG step per lane, a mix, a xorshift, the mix again."""
+    n = len(mix)
+    lanes = range(n)
+    mix_lines = [f"v{i} += v{a} * v{b};" for i, (a, b) in zip(lanes, mix)]
+    body = ([f"v{i} = v{i} * 1664525 + 1013904223;" for i in lanes] + mix_lines
+            + [f"v{i} ^= lsr(v{i}, 16);" for i in lanes] + mix_lines
+            + [f"h{i} = lsr(v{i}, 8);" for i in lanes])
+    return HashDef(name, tuple(f"v{i}" for i in lanes), tuple(f"h{i}" for i in lanes),
+                   "\n".join(body))
 
-PCG3D = HashDef("pcg3d", ("v0", "v1", "v2"), ("h0", "h1", "h2"), f"""
-v0 = v0 * 1664525 + 1013904223;
-v1 = v1 * 1664525 + 1013904223;
-v2 = v2 * 1664525 + 1013904223;
-{_PCG_MIX3}
-v0 ^= lsr(v0, 16);
-v1 ^= lsr(v1, 16);
-v2 ^= lsr(v2, 16);
-{_PCG_MIX3}
-h0 = lsr(v0, 8);
-h1 = lsr(v1, 8);
-h2 = lsr(v2, 8);
-""")
 
-PCG4D = HashDef("pcg4d", ("v0", "v1", "v2", "v3"), ("h0", "h1", "h2", "h3"), f"""
-v0 = v0 * 1664525 + 1013904223;
-v1 = v1 * 1664525 + 1013904223;
-v2 = v2 * 1664525 + 1013904223;
-v3 = v3 * 1664525 + 1013904223;
-{_PCG_MIX4}
-v0 ^= lsr(v0, 16);
-v1 ^= lsr(v1, 16);
-v2 ^= lsr(v2, 16);
-v3 ^= lsr(v3, 16);
-{_PCG_MIX4}
-h0 = lsr(v0, 8);
-h1 = lsr(v1, 8);
-h2 = lsr(v2, 8);
-h3 = lsr(v3, 8);
-""")
+# lane i += lane a * lane b, in this order (Jarzynski and Olano 2020)
+PCG3D = _pcg("pcg3d", ((1, 2), (2, 0), (0, 1)))
+PCG4D = _pcg("pcg4d", ((1, 3), (2, 0), (0, 1), (1, 2)))
 
 # One Park-Miller step s -> 48271 s mod (2^31 - 1) by Schrage: q = m / a, r = m % a.
 _MCG_STEP = """
