@@ -140,8 +140,8 @@ def test_exhaustive_agreement(batch):
 MUTANTS = {
     "hash constant": ("1013904223", "1013904225"),
     "order table entry": ("19, 8218, 65563, 12298, 61451,", "19, 8218, 65563, 12298, 12298,"),
-    "stop condition": ("chebyshev_bound(P, t * size))\n                break;",
-                       "chebyshev_bound(P, 2.0 * t * size))\n                break;"),
+    "stop condition": ("chebyshev_bound(P, threshold * size))",
+                       "chebyshev_bound(P, 2.0 * threshold * size))"),
 }
 
 
