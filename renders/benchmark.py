@@ -144,7 +144,7 @@ def describe(spec: dict, blender: str) -> str:
     return (f"Blender {blender} (bpy), Cycles CPU, OSL; {machine()}. Workload: "
             f"{spec['resolution']}×{spec['resolution']} orthographic plane, {spec['samples']} "
             f"spp, {spec['nodes']} noise nodes summed = {queries / 1e6:.1f} M queries per "
-            f"render ({spec['nodes_4d']} nodes in 4D, all peers alike); persistent data, warm-up render, median of {spec['rounds']} interleaved "
+            f"render ({spec['nodes_4d']} node(s) in 4D, all peers alike); persistent data, warm-up render, median of {spec['rounds']} interleaved "
             f"rounds (SVM rows in a second process). CPU s = CPU time of all render threads (the "
             f"steady measure on a shared machine; wall s is shown too); net = CPU s minus the "
             f"empty shader's (same graph and node count, no noise) of the same process; ratios "

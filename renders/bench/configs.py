@@ -22,7 +22,7 @@ MATERIALX_FEATURES = (0, 1, 2)
 
 
 def empty_name(system: str, nodes: int) -> str:
-    return ("empty" if system == "osl" else "empty (SVM)") + f", {nodes} nodes"
+    return ("empty" if system == "osl" else "empty (SVM)") + f", {nodes} node" + "s" * (nodes != 1)
 
 
 def _empty(system: str, nodes: int) -> dict:
