@@ -20,7 +20,8 @@ SHADER_NAME = "cellular_noise"
 OSL_FILE = "cellular_noise.osl"
 
 OFFSET_BITS = 3  # each canonical offset coordinate + 2, in 3 bits
-NEIGHBOR_ID_SHIFT = 12
+NEIGHBOR_ID_SHIFT = 12  # 10 bits of neighbor id (608 < 1024)
+PRIMARY_BIT = 22        # set on primary neighbors: the loop tests their threshold
 
 
 def _nested(fn: str, items: list[str]) -> str:
@@ -117,7 +118,8 @@ void cell_hash_{d}d(int kind, {params}, int level, int seed, int salt,
 def _tables_osl(d: int) -> str:
     T = tables(d)
     canonical = T.canonical_order
-    order = [_pack_offset(T.neighbors[n]) | (int(n) << NEIGHBOR_ID_SHIFT) for n in canonical]
+    order = [_pack_offset(T.neighbors[n]) | (int(n) << NEIGHBOR_ID_SHIFT)
+             | (int(T.is_primary(n)) << PRIMARY_BIT) for n in canonical]
     worley = [_pack_offset(T.neighbors[n]) for n in T.worley_order]
     starts = [k for k, n in enumerate(canonical) if T.is_primary(n)]
     base, sign, axis = [], [], []
@@ -131,10 +133,10 @@ def _tables_osl(d: int) -> str:
     depth = [w for n in range(T.n_neighbors) for w in _pack_children(T.depth_orders[n])]
     return "".join([
         f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n",
-        f"// Optimal order of the canonical region: offsets (3 bits each, +2) | neighbor id << {NEIGHBOR_ID_SHIFT}.\n",
+        f"// Optimal order of the canonical region: offsets (3 bits each, +2) | neighbor id << {NEIGHBOR_ID_SHIFT}\n"
+        f"// | primary << {PRIMARY_BIT}.\n",
         _int_array(f"order_{d}d", order),
-        "// Position of primary j in the order; its threshold is base + sign * a[axis].\n",
-        _int_array(f"primary_at_{d}d", starts),
+        "// Primary j of the order: its threshold is base + sign * a[axis].\n",
         _float_array(f"primary_base_{d}d", base),
         _float_array(f"primary_sign_{d}d", sign),
         _int_array(f"primary_axis_{d}d", axis),
@@ -364,18 +366,16 @@ void search_{d}d(CellularParams P, {fparams_q}, output Best B)
                 if (B.value[P.n - 1] <= chebyshev_bound(P, gap * size))
                     continue;
             }} else {{
-                if (prim < {T.n_primaries}) {{
-                    if (pos == primary_at_{d}d(prim)) {{
-                        float threshold = primary_base_{d}d(prim) + primary_sign_{d}d(prim) * a[primary_axis_{d}d(prim)];
-                        prim += 1;
-                        if (B.value[P.n - 1] <= chebyshev_bound(P, threshold * size)) {{
-                            pos = {T.n_neighbors};  // stop: no later neighbor can be nearer
-                            continue;
-                        }}
+                if ((packed >> {PRIMARY_BIT}) & 1) {{
+                    float threshold = primary_base_{d}d(prim) + primary_sign_{d}d(prim) * a[primary_axis_{d}d(prim)];
+                    prim += 1;
+                    if (B.value[P.n - 1] <= chebyshev_bound(P, threshold * size)) {{
+                        pos = {T.n_neighbors};  // stop: no later neighbor can be nearer
+                        continue;
                     }}
                 }}
                 pos += 1;
-                order_at = {words} * (packed >> {NEIGHBOR_ID_SHIFT});
+                order_at = {words} * ((packed >> {NEIGHBOR_ID_SHIFT}) & 1023);
             }}
 {lines("            x{i} = c{i} + " + " + ".join(f"o{k} * M[{4 * k} + {{i}}]" for k in range(d)) + ";")}
             lev = level;

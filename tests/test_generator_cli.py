@@ -49,8 +49,10 @@ def test_tables_in_the_osl_are_the_generator_tables():
         count, values = int(body.group(1)), [int(v) for v in body.group(2).replace("\n", " ").split(",")]
         T = tables(d)
         assert count == T.n_neighbors == len(values)
-        ids = [v >> emit_osl.NEIGHBOR_ID_SHIFT for v in values]
+        ids = [(v >> emit_osl.NEIGHBOR_ID_SHIFT) & 1023 for v in values]
         assert ids == [int(n) for n in T.canonical_order]
+        primary = [(v >> emit_osl.PRIMARY_BIT) & 1 for v in values]
+        assert primary == [int(T.is_primary(n)) for n in T.canonical_order]
         offsets = [[((v >> (3 * k)) & 7) - 2 for k in range(d)] for v in values]
         assert offsets == [list(T.neighbors[n]) for n in T.canonical_order]
 

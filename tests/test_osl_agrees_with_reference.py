@@ -139,7 +139,8 @@ def test_exhaustive_agreement(batch):
 # Each mutant changes one thing in the generated shader; the agreement must catch it.
 MUTANTS = {
     "hash constant": ("1013904223", "1013904225"),
-    "order table entry": ("19, 8218, 65563, 12298, 61451,", "19, 8218, 65563, 12298, 12298,"),
+    "order table entry": ("4194323, 4202522, 65563, 4206602, 61451,",
+                          "4194323, 4202522, 65563, 4206602, 4206602,"),
     "stop condition": ("chebyshev_bound(P, threshold * size))",
                        "chebyshev_bound(P, 2.0 * threshold * size))"),
 }
