@@ -222,7 +222,6 @@ void candidate_{d}d(CellularParams P, {fparams_q}, {iparams}, int level, output 
 {{
     float p[4];
     float m = point_value_{d}d(P, {q_args}, {X}, level, p);
-    B.visits += 1;
     if (m >= B.value[P.n - 1])
         return;
     if (P.depth > 0) {{  // a coarse leaf is reached through several neighbors
@@ -415,7 +414,6 @@ void cellular_{d}d(CellularParams P, {fparams_q}, output float distance, output 
     }}
     for (int j = 0; j < 16; j++)
         B.cell[j] = 0;
-    B.visits = 0;
     search_{d}d(P, {q_args}, B);
     int slot = P.feature == 4 ? 0 : P.n - 1;
     distance = P.feature == 4 ? metric_distance(P, B.value[1]) - metric_distance(P, B.value[0])
@@ -461,7 +459,6 @@ struct Best {{
     float value[4];
     int cell[16];          // 4 ints per slot
     int level[4];
-    int visits;            // feature points computed
 }};
 
 float level_size(int level) {{ return 1.0 / float(1 << level); }}

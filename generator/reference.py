@@ -394,16 +394,16 @@ def search(q: np.ndarray, s: Settings, *, exact: bool = True) -> Search:
     return result
 
 
-def outputs(found: Search, s: Settings, slot_cells=None, slot_levels=None) -> dict:
-    """Shader outputs from the n best of a search (or from given leaves per query)."""
+def outputs(found: Search, s: Settings) -> dict:
+    """Shader outputs from the n best of a search."""
     metric, grid = found.metric, found.grid
     dist = metric.distance(found.best)
     if s.feature == F2_MINUS_F1:
         distance, slot = dist[:, 1] - dist[:, 0], 0
     else:
         distance, slot = dist[:, -1], -1
-    cells = found.cells[:, slot] if slot_cells is None else slot_cells
-    level = found.levels[:, slot] if slot_levels is None else slot_levels
+    cells = found.cells[:, slot]
+    level = found.levels[:, slot]
     point = grid.points(cells, level) * grid.inv_scale
     color = np.stack(hashes.cell_units(grid.kind, list(cells.T), level, s.seed,
                                        hashes.SALT_COLOR)[:3], axis=1)
