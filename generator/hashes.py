@@ -28,19 +28,20 @@ SALT_POINT, SALT_SPLIT, SALT_COLOR, SALT_RANDOM = 0, 1, 2, 3
 HASH_IDS = {"pcg": 0, "mcg": 1}
 UNIT = 1.0 / 16777216.0  # 2^-24: unit(h) = h * UNIT is exact in float32 and float64
 
+# S = seed * SEED_MUL + level * LEVEL_MUL + salt * SALT_MUL: primes of the hash-table list
+SEED_MUL, LEVEL_MUL, SALT_MUL = 805306457, 12582917, 402653189
+
 # Helper functions the statements may call; their OSL text is emitted once.
-HELPERS_OSL = """\
+HELPERS_OSL = f"""\
 // Logical shift right of a 32-bit int (OSL's >> is arithmetic), 0 < k < 32.
-int lsr(int a, int k) { return (a >> k) & ((1 << (32 - k)) - 1); }
+int lsr(int a, int k) {{ return (a >> k) & ((1 << (32 - k)) - 1); }}
 
 // Fold the non-coordinate parts of a key into one int.
 int key_extra(int seed, int level, int salt)
-{
-    return seed * 805306457 + level * 12582917 + salt * 402653189;
-}
+{{
+    return seed * {SEED_MUL} + level * {LEVEL_MUL} + salt * {SALT_MUL};
+}}
 """
-
-KEY_EXTRA = "seed * 805306457 + level * 12582917 + salt * 402653189"
 
 
 @dataclass(frozen=True)
@@ -173,8 +174,8 @@ def run(hdef: HashDef, *args) -> list[np.ndarray]:
 
 def key_extra(seed, level, salt) -> np.ndarray:
     with np.errstate(over="ignore"):
-        return (I32.of(seed) * 805306457 + I32.of(level) * 12582917
-                + I32.of(salt) * 402653189).v.astype(np.int64)
+        return (I32.of(seed) * SEED_MUL + I32.of(level) * LEVEL_MUL
+                + I32.of(salt) * SALT_MUL).v.astype(np.int64)
 
 
 def cell_hash(kind: str, cells, level, seed, salt) -> list[np.ndarray]:

@@ -8,6 +8,7 @@ for the optimal order without the exactness ring search (what the paper's loop g
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -31,8 +32,7 @@ def compare_case(settings: Settings, vectors, w) -> dict:
     row = {"oracle": float(oracle_visits.mean())}
     for name, traversal, exact in (("optimal", 0, True), ("worley", 1, True),
                                    ("optimal_without_extension", 0, False)):
-        found = search(q, sanitize(Settings(**{**s.__dict__, "traversal": traversal})),
-                       exact=exact)
+        found = search(q, replace(s, traversal=traversal), exact=exact)
         wrong = int((found.best != truth).any(axis=1).sum())
         if exact:
             row[name] = float(found.visits.mean())

@@ -463,13 +463,9 @@ def differs(a: np.ndarray, b: np.ndarray, tolerance: float, relative: bool) -> n
 
 def metric_distance(diff: np.ndarray, settings) -> np.ndarray:
     """Distance of difference vectors (n, d) in the (sanitised) metric of ``settings``."""
-    a = np.abs(diff)
-    if settings.metric == 1:
-        return a.sum(axis=1)
-    if settings.metric == 2:
-        return a.max(axis=1)
-    p = settings.exponent if settings.metric == 3 else 2.0
-    return (a ** p).sum(axis=1) ** (1.0 / p)
+    from generator.reference import Metric
+    metric = Metric(settings.metric, settings.exponent)
+    return metric.distance(metric.value(diff))
 
 
 def tie_queries(values: dict, ref: dict, settings: dict) -> np.ndarray:

@@ -16,13 +16,9 @@ METRICS = {"euclidean": (0, 0.5), "manhattan": (1, 0.5), "chebyshev": (2, 0.5),
 SAMPLE = {2: 240, 3: 100, 4: 30}  # queries per case in make test; see test-exhaustive
 
 
-def _queries(count, seed):
-    return random_queries(count, seed)
-
-
 def _check(settings, count, seed=3):
     s = sanitize(settings)
-    vectors, w = _queries(count, seed)
+    vectors, w = random_queries(count, seed)
     q = query_points(vectors, w, s)
     truth = brute_force(q, s)[0]
     for traversal in (0, 1):
@@ -65,7 +61,7 @@ def test_traversals_equal_brute_force_exhaustive(d, metric, grid, feature):
 
 def test_both_traversals_are_bit_identical():
     s = sanitize(Settings(dimensions=3, feature=3, grid=1))
-    q = query_points(*_queries(300, 5), s)
+    q = query_points(*random_queries(300, 5), s)
     a = search(q, s)
     b = search(q, dataclasses.replace(s, traversal=1))
     assert np.array_equal(a.best, b.best) and np.array_equal(a.cells, b.cells)
@@ -90,7 +86,7 @@ def test_a_corrupted_order_is_caught(monkeypatch):
 def test_the_extension_search_is_what_makes_minkowski_exact():
     """With p = 0.5 the radius-2 neighborhood misses points (about 1% of 2D F4 queries)."""
     s = sanitize(Settings(dimensions=2, metric=3, exponent=0.5, feature=3, scale=1.0))
-    q = query_points(*_queries(2000, 9), s)
+    q = query_points(*random_queries(2000, 9), s)
     truth = brute_force(q, s)[0]
     without = search(q, s, exact=False)
     assert (without.best != truth).any(axis=1).sum() > 0
