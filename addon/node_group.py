@@ -23,7 +23,7 @@ from functools import lru_cache
 import bpy
 
 from . import shader_source
-from .settings import MENU_BY_KEYWORD, MENU_SETTINGS, OUTPUTS, VALUE_INPUTS
+from .vocabulary import MENU_BY_KEYWORD, MENU_SETTINGS, OUTPUTS, VALUE_INPUTS
 
 NODE_LABEL = "Cellular Noise"
 TREE_NAME = "Cellular Noise"
@@ -196,13 +196,13 @@ def ensure_interface(tree):
             add(setting.socket, menu_type, setting.description, parent=parent)
             return
         # 4.5: an Int socket whose tooltip lists the codes the sidebar dropdown writes.
-        codes = "; ".join(f"{c.value} = {c.label}" for c in setting.choices)
-        add(setting.socket, menu_type, f"{setting.description} ({codes})", setting.choice(setting.default).value,
-            setting.min_value, setting.max_value, parent=parent)
+        codes = "; ".join(f"{c.code} = {c.label}" for c in setting.choices)
+        add(setting.socket, menu_type, f"{setting.description} ({codes})", setting.default_code,
+            setting.min_code, setting.max_code, parent=parent)
 
-    for name, _osl, socket_type, _shown in OUTPUTS:
-        if ("OUTPUT", name) not in existing:
-            _new_interface_socket(tree, name, "OUTPUT", socket_type)
+    for output in OUTPUTS:
+        if ("OUTPUT", output.socket) not in existing:
+            _new_interface_socket(tree, output.socket, "OUTPUT", output.socket_type)
     for setting in MENU_SETTINGS:
         if not setting.advanced:
             add_menu(setting)
@@ -260,10 +260,10 @@ def build_internals(tree) -> tuple[bool, str]:
             for index, choice in enumerate(setting.choices):
                 item = switch.enum_items.new(choice.label)
                 item.description = choice.description
-                switch.inputs[index + 1].default_value = choice.value
+                switch.inputs[index + 1].default_value = choice.code
             tree.links.new(source, switch.inputs[0])
             source = switch.outputs[0]
-        setting_sources[setting.script_input] = source
+        setting_sources[setting.parameter] = source
     ok, message = compile_script_node(script)
     if ok and not coordinates_ok:
         ok, message = False, coordinates_error
@@ -271,15 +271,15 @@ def build_internals(tree) -> tuple[bool, str]:
     if ok:
         for value in VALUE_INPUTS:
             if value.socket != "Vector":
-                tree.links.new(_find(group_in.outputs, value.socket), script.inputs[value.script_input])
+                tree.links.new(_find(group_in.outputs, value.socket), script.inputs[value.parameter])
         # The Vector goes through the coordinates node, which falls back to Generated.
         tree.links.new(_find(group_in.outputs, "Vector"), coordinates.inputs["Vector"])
         tree.links.new(generated.outputs["Generated"], coordinates.inputs["Generated"])
         tree.links.new(coordinates.outputs["Coordinates"], script.inputs["Vector"])
         for script_input, source in setting_sources.items():
             tree.links.new(source, script.inputs[script_input])
-        for name, osl_name, _type, _shown in OUTPUTS:
-            tree.links.new(script.outputs[osl_name], _find(group_out.inputs, name))
+        for output in OUTPUTS:
+            tree.links.new(script.outputs[output.parameter], _find(group_out.inputs, output.socket))
     for setting in MENU_SETTINGS:
         socket = _interface_socket(tree, setting.socket)
         if socket.socket_type == "NodeSocketMenu":
@@ -433,7 +433,7 @@ def get_settings(node) -> dict[str, str]:
             value = socket.default_value
             choice = next((c for c in setting.choices if c.label == value), None)
         elif socket is not None:
-            choice = setting.by_value(int(socket.default_value))
+            choice = setting.by_code(int(socket.default_value))
         settings[setting.keyword] = (choice or setting.choice(setting.default)).identifier
     return settings
 
@@ -449,7 +449,7 @@ def set_settings(node, **settings):
         socket = _find(node.inputs, MENU_BY_KEYWORD[keyword].socket)
         if socket is None:
             continue
-        wanted = choice.label if socket.type == "MENU" else choice.value
+        wanted = choice.label if socket.type == "MENU" else choice.code
         if socket.default_value != wanted:
             socket.default_value = wanted
     sync_visibility(node)
@@ -466,5 +466,5 @@ def sync_visibility(node):
 
     for value in VALUE_INPUTS:
         apply(_find(node.inputs, value.socket), value.shown_when)
-    for name, _osl, _type, shown_when in OUTPUTS:
-        apply(_find(node.outputs, name), shown_when)
+    for output in OUTPUTS:
+        apply(_find(node.outputs, output.socket), output.shown_when)

@@ -6,7 +6,7 @@ import bpy
 from bpy.props import EnumProperty
 
 from . import diagnostics, node_group
-from .settings import MENU_SETTINGS
+from .vocabulary import MENU_SETTINGS
 
 ICONS = {"ERROR": "ERROR", "WARNING": "ERROR", "INFO": "INFO"}
 
@@ -208,16 +208,16 @@ def _prop_name(setting) -> str:
 
 
 def _dropdown(setting):
-    items = [(c.identifier, c.label, c.description, c.value) for c in setting.choices]
+    items = [(c.identifier, c.label, c.description, c.code) for c in setting.choices]
 
     def get(node):
         if not node_group.is_cellular_node(node):
-            return setting.choice(setting.default).value
-        return setting.choice(node_group.get_settings(node)[setting.keyword]).value
+            return setting.default_code
+        return setting.code(node_group.get_settings(node)[setting.keyword])
 
     def set_(node, value):
         if node_group.is_cellular_node(node):
-            node_group.set_settings(node, **{setting.keyword: setting.by_value(value).identifier})
+            node_group.set_settings(node, **{setting.keyword: setting.by_code(value).identifier})
 
     return EnumProperty(name=setting.socket, description=setting.description, items=items, get=get, set=set_)
 

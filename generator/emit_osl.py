@@ -13,7 +13,9 @@ removes the branches that are not taken, so one file serves every setting.
 from __future__ import annotations
 
 from . import hashes
-from .reference import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH
+from addon import vocabulary as vocab
+from addon.vocabulary import COORD_LIMIT, MAX_DEPTH
+
 from .tables import DIMENSIONS, tables
 
 SHADER_NAME = "cellular_noise"
@@ -89,21 +91,21 @@ def _hash_function(hdef: hashes.HashDef) -> str:
 
 
 def _cell_hash(d: int) -> str:
-    """cell_hash_Nd(kind, cell, level, seed, salt) -> 4 ints in [0, 2^24)."""
+    """cell_hash_Nd(hash, cell, level, seed, salt) -> 4 ints in [0, 2^24)."""
     cells = _c("x", d)
-    pcg, mcg = hashes.HASHES[("pcg", d)], hashes.HASHES[("mcg", d)]
+    pcg, mcg = hashes.HASHES[("PCG", d)], hashes.HASHES[("MCG", d)]
     pcg_args = ("x0, x1, x2, x3 ^ extra" if d == 4 else f"{cells}, extra")
     outs = ["h0", "h1", "h2", "h3"]
     pcg_outs = ", ".join(outs[:len(pcg.outputs)])
     mcg_outs = ", ".join(outs[:len(mcg.outputs)])
     params = ", ".join(f"int x{i}" for i in range(d))
     return f"""\
-void cell_hash_{d}d(int kind, {params}, int level, int seed, int salt,
+void cell_hash_{d}d(int hash, {params}, int level, int seed, int salt,
                   output int h0, output int h1, output int h2, output int h3)
 {{
     int extra = key_extra(seed, level, salt);
     h3 = 0;
-    if (kind == 1)
+    if (hash == HASH_MCG)
         {mcg.name}({cells}, extra, {mcg_outs});
     else
         {pcg.name}({pcg_args}, {pcg_outs});
@@ -190,7 +192,7 @@ float point_value_{d}d(CellularParams P, {fparams_q}, {iparams}, int level,
                       output float p[4])
 {{
     int h0, h1, h2, h3;
-    cell_hash_{d}d(P.kind, {X}, level, P.seed, SALT_POINT, h0, h1, h2, h3);
+    cell_hash_{d}d(P.hash, {X}, level, P.seed, SALT_POINT, h0, h1, h2, h3);
     float size = level_size(level);
 {lines("    p[{i}] = (float(x{i}) + 0.5 + P.randomness * (float(h{i}) * UNIT - 0.5)) * size;")}
     return metric_value(P, {" , ".join(f"p[{i}] - q{i}" for i in range(d))}{", 0.0" * (4 - d)});
@@ -202,7 +204,7 @@ int splits_{d}d(CellularParams P, {iparams}, int level)
     if (level >= P.depth)
         return 0;
     int h0, h1, h2, h3;
-    cell_hash_{d}d(P.kind, {X}, level, P.seed, SALT_SPLIT, h0, h1, h2, h3);
+    cell_hash_{d}d(P.hash, {X}, level, P.seed, SALT_SPLIT, h0, h1, h2, h3);
     float size = level_size(level) * P.inv_scale;
     vector centre = vector({", ".join(f"(float(x{i}) + 0.5) * size" for i in range(min(d, 3)))}{", 0.0" * (3 - min(d, 3))});
     float density = clamp(P.density_offset + dot(P.density_gradient, centre), 0.0, 1.0);
@@ -331,7 +333,7 @@ void search_{d}d(CellularParams P, {fparams_q}, output Best B)
     // Worley's order (skip a cell once F_n <= the distance to its box). Phase 1, only if
     // F_n exceeds the distance to everything outside it (the 2^d corners and ring 3):
     // level-0 cells ring by ring, until the ring's lower bound reaches F_n.
-    if (P.traversal == 1) {{  // Worley's table holds real offsets
+    if (P.traversal == TRAVERSAL_WORLEY) {{  // Worley's table holds real offsets
         for (int i = 0; i < 16; i++) M[i] = identity[i];
         for (int i = 0; i < 4; i++) F[i] = 0;
     }}
@@ -356,9 +358,9 @@ void search_{d}d(CellularParams P, {fparams_q}, output Best B)
                 for (int i = 0; i < 4; i++) F[i] = 0;
                 continue;
             }}
-            int packed = P.traversal == 1 ? worley_{d}d(pos) : order_{d}d(pos);
+            int packed = P.traversal == TRAVERSAL_WORLEY ? worley_{d}d(pos) : order_{d}d(pos);
 {unpack("            ")}
-            if (P.traversal == 1) {{
+            if (P.traversal == TRAVERSAL_WORLEY) {{
                 float gap = 0.0;
 {lines("                gap = max(gap, o{i} > 0 ? float(o{i}) - u{i} : (o{i} < 0 ? u{i} - float(o{i}) - 1.0 : 0.0));")}
                 pos += 1;
@@ -415,8 +417,8 @@ void cellular_{d}d(CellularParams P, {fparams_q}, output float distance, output 
     for (int j = 0; j < 16; j++)
         B.cell[j] = 0;
     search_{d}d(P, {q_args}, B);
-    int slot = P.feature == 4 ? 0 : P.n - 1;
-    distance = P.feature == 4 ? metric_distance(P, B.value[1]) - metric_distance(P, B.value[0])
+    int slot = P.feature == FEATURE_F2_F1 ? 0 : P.n - 1;
+    distance = P.feature == FEATURE_F2_F1 ? metric_distance(P, B.value[1]) - metric_distance(P, B.value[0])
                               : metric_distance(P, B.value[P.n - 1]);
 {lines("    int x{i} = B.cell[4 * slot + {i}];")}
     float p[4];
@@ -424,9 +426,9 @@ void cellular_{d}d(CellularParams P, {fparams_q}, output float distance, output 
     position = point({", ".join(f"p[{i}]" if i < d else "0.0" for i in range(3))}) * P.inv_scale;
     w = {"p[3] * P.inv_scale" if d == 4 else "0.0"};
     int h0, h1, h2, h3;
-    cell_hash_{d}d(P.kind, {X}, B.level[slot], P.seed, SALT_COLOR, h0, h1, h2, h3);
+    cell_hash_{d}d(P.hash, {X}, B.level[slot], P.seed, SALT_COLOR, h0, h1, h2, h3);
     col = color(float(h0) * UNIT, float(h1) * UNIT, float(h2) * UNIT);
-    cell_hash_{d}d(P.kind, {X}, B.level[slot], P.seed, SALT_RANDOM, h0, h1, h2, h3);
+    cell_hash_{d}d(P.hash, {X}, B.level[slot], P.seed, SALT_RANDOM, h0, h1, h2, h3);
     random = float(h0) * UNIT;
 }}
 """
@@ -439,11 +441,11 @@ SHARED_FUNCTIONS = f"""\
 // Settings after sanitising, shared by every function (like Cycles' VoronoiParams).
 struct CellularParams {{
     int n;                 // how many nearest points are searched (F_n)
-    int feature;           // 0..3 = F1..F4, 4 = F2 - F1
-    int metric;            // 0 Euclidean, 1 Manhattan, 2 Chebyshev, 3 Minkowski
+    int feature;           // FEATURE_* code
+    int metric;            // METRIC_* code
     float p;               // Minkowski exponent
-    int kind;              // hash: 0 PCG, 1 Park-Miller MCG
-    int traversal;         // 0 optimal order, 1 Worley's order
+    int hash;              // HASH_* code
+    int traversal;         // TRAVERSAL_* code
     int depth;             // adaptive grid levels below level 0 (0: uniform grid)
     float split_probability;
     vector density_gradient;
@@ -466,20 +468,20 @@ float level_size(int level) {{ return 1.0 / float(1 << level); }}
 // Distances are compared as "metric values": squared for Euclidean, sum |x|^p for Minkowski.
 float metric_value(CellularParams P, float x0, float x1, float x2, float x3)
 {{
-    if (P.metric == 1)
+    if (P.metric == METRIC_MANHATTAN)
         return abs(x0) + abs(x1) + abs(x2) + abs(x3);
-    if (P.metric == 2)
+    if (P.metric == METRIC_CHEBYCHEV)
         return max(max(abs(x0), abs(x1)), max(abs(x2), abs(x3)));
-    if (P.metric == 3)
+    if (P.metric == METRIC_MINKOWSKI)
         return pow(abs(x0), P.p) + pow(abs(x1), P.p) + pow(abs(x2), P.p) + pow(abs(x3), P.p);
     return x0 * x0 + x1 * x1 + x2 * x2 + x3 * x3;
 }}
 
 float metric_distance(CellularParams P, float value)
 {{
-    if (P.metric == 0)
+    if (P.metric == METRIC_EUCLIDEAN)
         return sqrt(value);
-    if (P.metric == 3)
+    if (P.metric == METRIC_MINKOWSKI)
         return pow(value, 1.0 / P.p);
     return value;
 }}
@@ -488,63 +490,106 @@ float metric_distance(CellularParams P, float value)
 float chebyshev_bound(CellularParams P, float t)
 {{
     float c = max(t, 0.0);
-    if (P.metric == 0)
+    if (P.metric == METRIC_EUCLIDEAN)
         return c * c;
-    if (P.metric == 3)
+    if (P.metric == METRIC_MINKOWSKI)
         return pow(c, P.p);
     return c;
 }}
 """
 
 
+def _literal(osl_type: str, value) -> str:
+    if osl_type == "int":
+        return str(int(value))
+    if osl_type in ("vector", "point", "color"):
+        return f"{osl_type}({', '.join(f'{float(v):.1f}' for v in value)})"
+    return repr(float(value))
+
+
+def _parameter_declaration(name: str) -> str:
+    """One shader parameter with its default and help, from addon/vocabulary.py."""
+    spec = vocab.parameter(name)
+    osl_type = vocab.shader_type(name)
+    if name == "Vector":  # unconnected: the shading point (the group feeds Generated)
+        default = "P"
+        help_text = spec.description
+    elif isinstance(spec, vocab.MenuSetting):
+        default, help_text = spec.constant(spec.default), spec.help
+    else:
+        default, help_text = _literal(osl_type, spec.default), spec.description
+    return f'    {osl_type} {name} = {default}\n        [[ string help = "{help_text}" ]],'
+
+
+def _menu_code(setting: "vocab.MenuSetting") -> str:
+    """The parameter's code if it names an offered choice, else the default's code."""
+    name, codes = setting.parameter, sorted(c.code for c in setting.choices)
+    lo, hi = setting.constant(setting.by_code(codes[0]).identifier), \
+        setting.constant(setting.by_code(codes[-1]).identifier)
+    if codes == list(range(codes[0], codes[-1] + 1)):
+        valid = f"{name} >= {lo} && {name} <= {hi}"
+    else:
+        valid = " || ".join(f"{name} == {setting.constant(setting.by_code(c).identifier)}"
+                            for c in codes)
+    return f"({valid}) ? {name} : {setting.constant(setting.default)}"
+
+
+def _value_code(value: "vocab.ValueInput") -> str:
+    """A float/int setting after its if_not_finite and clamp rules."""
+    expr = value.parameter
+    if value.if_not_finite is not None:
+        expr = f"isfinite({expr}) ? {expr} : {_literal(value.osl_type, value.if_not_finite)}"
+    if value.clamp is not None:
+        lo, hi = (_literal(value.osl_type, v) for v in value.clamp)
+        expr = f"clamp({expr}, {lo}, {hi})"
+    return expr
+
+
+def _code_constants() -> str:
+    lines = ["// Codes of the menu settings (addon/vocabulary.py; reserved codes are kept for\n"
+             "// planned choices and mean the default until then).\n"]
+    for setting in vocab.MENU_SETTINGS:
+        lines += [f"#define {name} {code}\n" for name, code in setting.constants()]
+    return "".join(lines) + "\n"
+
+
 def _shader() -> str:
-    lo, hi = EXPONENT_RANGE
+    v = {value.parameter: value for value in vocab.VALUE_INPUTS}
+    m = vocab.MENU_BY_PARAMETER
+    declarations = "\n".join(_parameter_declaration(name) for name in vocab.SHADER_INPUTS)
+    outputs = "\n".join(
+        f"    output {o.osl_type} {o.parameter} = {_literal(o.osl_type, (0, 0, 0)) if o.osl_type != 'float' else '0.0'}"
+        + ("," if k + 1 < len(vocab.OUTPUTS) else ")")
+        for k, o in enumerate(vocab.OUTPUTS))
+    gradient = v["DensityGradient"]
     return f"""
 shader {SHADER_NAME}(
-    point Vector = P
-        [[ string help = "Texture coordinate; unconnected: generated coordinates" ]],
-    float W = 0.0 [[ string help = "Fourth coordinate (4D)" ]],
-    float Scale = 5.0 [[ string help = "Cells per unit" ]],
-    float Randomness = 1.0 [[ string help = "0: points at cell centres, 1: anywhere in the cell" ]],
-    float Exponent = 0.5 [[ string help = "Minkowski exponent, clamped to [{lo}, {hi}]" ]],
-    int Seed = 0 [[ string help = "Changes the pattern" ]],
-    int Dimensions = 3 [[ string help = "2, 3 or 4" ]],
-    int Feature = 0 [[ string help = "0..3: F1..F4, 4: F2 - F1" ]],
-    int Metric = 0 [[ string help = "0 Euclidean, 1 Manhattan, 2 Chebyshev, 3 Minkowski" ]],
-    int Grid = 0 [[ string help = "0 uniform, 1 adaptive" ]],
-    int MaxDepth = 2 [[ string help = "Adaptive grid: levels of subdivision, 0..{MAX_DEPTH}" ]],
-    float SplitProbability = 0.5 [[ string help = "Adaptive grid: probability that a cell splits" ]],
-    vector DensityGradient = vector(0.0, 0.0, 0.0)
-        [[ string help = "Adaptive grid: density = clamp(offset + dot(gradient, cell centre), 0, 1)" ]],
-    float DensityOffset = 1.0 [[ string help = "Adaptive grid: density at the origin" ]],
-    int Hash = 0 [[ string help = "0 PCG, 1 Park-Miller MCG (the paper's)" ]],
-    int Traversal = 0 [[ string help = "0 optimal order (the paper's), 1 Worley's order" ]],
-    output float Distance = 0.0,
-    output color Color = color(0.0),
-    output point Position = point(0.0),
-    output float OutW = 0.0,
-    output float Random = 0.0)
+{declarations}
+{outputs}
 {{
+    // Settings outside their range: the rules of addon/vocabulary.py.
     CellularParams S;
-    S.feature = clamp(Feature, 0, 4);
-    S.n = S.feature == 4 ? 2 : S.feature + 1;
-    S.metric = (Metric >= 0 && Metric <= 3) ? Metric : 0;
-    S.p = clamp(isfinite(Exponent) ? Exponent : 1.0, {lo}, {hi});
-    S.kind = Hash == 1 ? 1 : 0;
-    S.traversal = Traversal == 1 ? 1 : 0;
-    S.depth = Grid == 1 ? clamp(MaxDepth, 0, {MAX_DEPTH}) : 0;
-    S.split_probability = clamp(isfinite(SplitProbability) ? SplitProbability : 0.0, 0.0, 1.0);
+    S.feature = {_menu_code(m["Feature"])};
+    S.n = S.feature == FEATURE_F2_F1 ? 2 : S.feature + 1;
+    S.metric = {_menu_code(m["Metric"])};
+    S.p = {_value_code(v["Exponent"])};
+    S.hash = {_menu_code(m["Hash"])};
+    S.traversal = {_menu_code(m["Traversal"])};
+    int grid = {_menu_code(m["Grid"])};
+    S.depth = grid == GRID_ADAPTIVE ? {_value_code(v["MaxDepth"])} : 0;
+    S.split_probability = {_value_code(v["SplitProbability"])};
     S.density_gradient = DensityGradient;
     for (int i = 0; i < 3; i++)
         if (!isfinite(S.density_gradient[i]))
-            S.density_gradient[i] = 0.0;
-    S.density_offset = isfinite(DensityOffset) ? DensityOffset : 1.0;
-    S.randomness = clamp(isfinite(Randomness) ? Randomness : 1.0, 0.0, 1.0);
-    float scale = isfinite(Scale) ? Scale : 0.0;
+            S.density_gradient[i] = {_literal("float", gradient.if_not_finite)};
+    S.density_offset = {_value_code(v["DensityOffset"])};
+    S.randomness = {_value_code(v["Randomness"])};
+    float scale = {_value_code(v["Scale"])};
     S.inv_scale = scale != 0.0 ? 1.0 / scale : 0.0;
     S.seed = Seed;
-    int dims = (Dimensions == 2 || Dimensions == 4) ? Dimensions : 3;
-    float bound_exponent = S.metric == 0 ? 2.0 : (S.metric == 1 ? 1.0 : (S.metric == 2 ? 1e30 : S.p));
+    int dims = {_menu_code(m["Dimensions"])};
+    float bound_exponent = S.metric == METRIC_EUCLIDEAN ? 2.0
+        : (S.metric == METRIC_MANHATTAN ? 1.0 : (S.metric == METRIC_CHEBYCHEV ? 1e30 : S.p));
     S.ring_limit = int(floor(2.0 * pow(float(dims), 1.0 / bound_exponent))) + 2;
 
     point coords = Vector;
@@ -555,9 +600,9 @@ shader {SHADER_NAME}(
         q[i] = (i < 3 ? coords[i] : W) * scale;
         q[i] = isfinite(q[i]) ? clamp(q[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
     }}
-    if (dims == 2)
+    if (dims == DIMENSIONS_2D)
         cellular_2d(S, q[0], q[1], Distance, Color, Position, OutW, Random);
-    else if (dims == 4)
+    else if (dims == DIMENSIONS_4D)
         cellular_4d(S, q[0], q[1], q[2], q[3], Distance, Color, Position, OutW, Random);
     else
         cellular_3d(S, q[0], q[1], q[2], Distance, Color, Position, OutW, Random);
@@ -584,13 +629,15 @@ def generate() -> dict[str, str]:
     for hdef in (hashes.PCG3D, hashes.PCG4D, hashes.MCG2D, hashes.MCG3D, hashes.MCG4D):
         hash_defs.append(_hash_function(hdef))
     parts = [
-        header(["generator/tables.py", "generator/hashes.py", "generator/emit_osl.py"]),
+        header(["addon/vocabulary.py", "generator/tables.py", "generator/hashes.py",
+                "generator/emit_osl.py"]),
         '\n#include "stdosl.h"\n\n',
         "#define UNIT (1.0 / 16777216.0)  // hash ints are in [0, 2^24): exact floats in [0, 1)\n",
         "".join(f"#define {name} {value}\n" for name, value in (
             ("SALT_POINT", hashes.SALT_POINT), ("SALT_SPLIT", hashes.SALT_SPLIT),
             ("SALT_COLOR", hashes.SALT_COLOR), ("SALT_RANDOM", hashes.SALT_RANDOM))),
         "#define BIG 1e30\n\n",
+        _code_constants(),
         "// ---- hashes (generator/hashes.py) ------------------------------------------------\n\n",
         hashes.HELPERS_OSL, "\n",
         "\n".join(hash_defs), "\n",

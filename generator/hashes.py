@@ -9,10 +9,10 @@ Keys. ``S = seed * 805306457 + level * 12582917 + salt * 402653189`` (wrapping) 
 parts that are not cell coordinates; ``salt`` separates the uses of one cell:
 0 feature point, 1 split decision, 2 colour, 3 random output.
 
-* ``pcg``: PCG3D / PCG4D of Jarzynski and Olano (JCGT 2020), with logical shifts.
+* ``PCG``: PCG3D / PCG4D of Jarzynski and Olano (JCGT 2020), with logical shifts.
   2D hashes (x, y, S) with PCG3D; 3D hashes (x, y, z, S) with PCG4D; 4D hashes
   (x, y, z, w ^ S) with PCG4D: a 4D key has five integers, so S is folded into w.
-* ``mcg``: the paper's Park-Miller MCG (a = 48271, m = 2^31 - 1), seeded as the paper
+* ``MCG``: the paper's Park-Miller MCG (a = 48271, m = 2^31 - 1), seeded as the paper
   says by multiplying the inputs by large primes and xor-ing them (primes of Teschner et
   al. 2003 and of the classic hash-table prime list), then one MCG step per output,
   computed with Schrage's method so no product overflows 32 bits.
@@ -25,7 +25,6 @@ from functools import lru_cache
 import numpy as np
 
 SALT_POINT, SALT_SPLIT, SALT_COLOR, SALT_RANDOM = 0, 1, 2, 3
-HASH_IDS = {"pcg": 0, "mcg": 1}
 UNIT = 1.0 / 16777216.0  # 2^-24: unit(h) = h * UNIT is exact in float32 and float64
 
 # S = seed * SEED_MUL + level * LEVEL_MUL + salt * SALT_MUL: primes of the hash-table list
@@ -97,15 +96,15 @@ MCG2D = _mcg("mcg2d", 3, 3)
 MCG3D = _mcg("mcg3d", 4, 4)
 MCG4D = _mcg("mcg4d", 5, 4)
 
-# per hash kind and dimension: the function and how many cell ints it takes
+# per Hash setting (its identifier in addon/vocabulary.py) and dimension: the function
 HASHES = {
-    ("pcg", 2): PCG3D, ("pcg", 3): PCG4D, ("pcg", 4): PCG4D,
-    ("mcg", 2): MCG2D, ("mcg", 3): MCG3D, ("mcg", 4): MCG4D,
+    ("PCG", 2): PCG3D, ("PCG", 3): PCG4D, ("PCG", 4): PCG4D,
+    ("MCG", 2): MCG2D, ("MCG", 3): MCG3D, ("MCG", 4): MCG4D,
 }
 
 
-def n_outputs(kind: str, d: int) -> int:
-    return len(HASHES[(kind, d)].outputs)
+def n_outputs(hash_name: str, d: int) -> int:
+    return len(HASHES[(hash_name, d)].outputs)
 
 
 # ---------------------------------------------------------------------------------------
@@ -178,18 +177,18 @@ def key_extra(seed, level, salt) -> np.ndarray:
                 + I32.of(salt) * SALT_MUL).v.astype(np.int64)
 
 
-def cell_hash(kind: str, cells, level, seed, salt) -> list[np.ndarray]:
+def cell_hash(hash_name: str, cells, level, seed, salt) -> list[np.ndarray]:
     """Hash of cells (list of d int arrays) at a level: list of ints in [0, 2^24)."""
     d = len(cells)
     extra = key_extra(seed, level, salt)
-    hdef = HASHES[(kind, d)]
-    if kind == "pcg" and d == 4:
+    hdef = HASHES[(hash_name, d)]
+    if hash_name == "PCG" and d == 4:
         args = [cells[0], cells[1], cells[2], (I32.of(cells[3]) ^ I32.of(extra)).v]
     else:
         args = list(cells) + [extra]
     return run(hdef, *args)
 
 
-def cell_units(kind: str, cells, level, seed, salt) -> list[np.ndarray]:
+def cell_units(hash_name: str, cells, level, seed, salt) -> list[np.ndarray]:
     """The same as cell_hash, as floats in [0, 1)."""
-    return [h.astype(np.float64) * UNIT for h in cell_hash(kind, cells, level, seed, salt)]
+    return [h.astype(np.float64) * UNIT for h in cell_hash(hash_name, cells, level, seed, salt)]

@@ -13,7 +13,7 @@ import itertools
 
 import numpy as np
 
-from .reference import Grid, Metric, Search, Settings, n_searched
+from .reference import EUCLIDEAN, Grid, Metric, Search, Settings, n_searched
 
 
 def _first_leaf(grid: Grid, cells: np.ndarray):
@@ -60,7 +60,7 @@ def _chunk(q, n, grid: Grid, metric: Metric):
     u0 = q - c0
     m0 = np.minimum(u0, 1.0 - u0).min(axis=1)
     # rings r with lower bound r - 1 + m0 below U; metric >= Chebyshev
-    cheb_upper = metric.distance(upper) if metric.kind != 0 else np.sqrt(upper)
+    cheb_upper = metric.distance(upper) if metric.code != EUCLIDEAN else np.sqrt(upper)
     radius = int(np.max(np.floor(cheb_upper + 1.0 - m0))) if m else 0
     offsets = _block(d, max(radius, 1))
     qi = np.repeat(np.arange(m), len(offsets))

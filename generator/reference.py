@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import field, make_dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -33,55 +33,36 @@ import numpy as np
 from . import hashes
 from .tables import tables
 
-MAX_DEPTH = 4                 # adaptive levels 0..4
-EXPONENT_RANGE = (0.5, 16.0)  # Minkowski exponent clamp: bounded search, no float overflow
-COORD_LIMIT = float(2 ** 26)  # |q| clamp: level-4 cell indices stay inside 32-bit ints
-EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = range(4)
-F2_MINUS_F1 = 4
-HASH_KINDS = ("pcg", "mcg")
+from addon import vocabulary as vocab
+from addon.vocabulary import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH  # noqa: F401 (re-exported)
+
+EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = (vocab.DISTANCE.code(name) for name in (
+    "EUCLIDEAN", "MANHATTAN", "CHEBYCHEV", "MINKOWSKI"))
+F2_MINUS_F1 = vocab.FEATURE.code("F2_F1")
+ADAPTIVE = vocab.GRID.code("ADAPTIVE")
+WORLEY = vocab.TRAVERSAL.code("WORLEY")
 
 
-@dataclass(frozen=True)
-class Settings:
-    """Shader inputs, named as the OSL parameters (snake_case)."""
-    dimensions: int = 3
-    feature: int = 0            # 0..3 = F1..F4, 4 = F2 - F1
-    metric: int = EUCLIDEAN
-    grid: int = 0               # 0 uniform, 1 adaptive
-    max_depth: int = 2
-    split_probability: float = 0.5
-    density_gradient: tuple = (0.0, 0.0, 0.0)
-    density_offset: float = 1.0
-    hash: int = 0               # index into HASH_KINDS
-    traversal: int = 0          # 0 optimal order, 1 Worley's order
-    scale: float = 5.0
-    randomness: float = 1.0
-    exponent: float = 0.5
-    seed: int = 0
+def _settings_fields():
+    """(field name, type, default) per shader setting: the OSL parameters, snake_case."""
+    for name, default in vocab.shader_defaults().items():
+        kind = {"int": int, "float": float}.get(vocab.shader_type(name), tuple)
+        yield vocab.snake(name), kind, field(default=default)
 
 
-def _finite_or(x: float, default: float) -> float:
-    return float(x) if math.isfinite(x) else default
+Settings = make_dataclass("Settings", list(_settings_fields()), frozen=True)
+Settings.__doc__ = ("Shader inputs, named as the OSL parameters in snake_case (menus as "
+                    "codes); fields and defaults come from addon/vocabulary.py.")
 
 
-def sanitize(s: Settings) -> Settings:
-    """Out-of-range settings become defined values (the shader does the same)."""
-    return replace(
-        s,
-        dimensions=s.dimensions if s.dimensions in (2, 3, 4) else 3,
-        feature=min(max(int(s.feature), 0), 4),
-        metric=s.metric if s.metric in range(4) else EUCLIDEAN,
-        grid=1 if s.grid == 1 else 0,
-        max_depth=min(max(int(s.max_depth), 0), MAX_DEPTH) if s.grid == 1 else 0,
-        split_probability=min(max(_finite_or(s.split_probability, 0.0), 0.0), 1.0),
-        density_gradient=tuple(_finite_or(g, 0.0) for g in s.density_gradient),
-        density_offset=_finite_or(s.density_offset, 1.0),
-        hash=1 if s.hash == 1 else 0,
-        traversal=1 if s.traversal == 1 else 0,
-        scale=_finite_or(s.scale, 0.0),
-        randomness=min(max(_finite_or(s.randomness, 1.0), 0.0), 1.0),
-        exponent=min(max(_finite_or(s.exponent, 1.0), EXPONENT_RANGE[0]), EXPONENT_RANGE[1]),
-    )
+def sanitize(s) -> "Settings":
+    """Out-of-range settings become defined values (the shader does the same, see the
+    rules in addon/vocabulary.py); MaxDepth is 0 unless the grid is adaptive."""
+    clean = {vocab.snake(name): vocab.sanitize(name, getattr(s, vocab.snake(name)))
+             for name in vocab.shader_defaults()}
+    if clean["grid"] != ADAPTIVE:
+        clean["max_depth"] = 0
+    return replace(s, **clean)
 
 
 def n_searched(feature: int) -> int:
@@ -104,38 +85,38 @@ def query_points(vectors, w, s: Settings) -> np.ndarray:
 class Metric:
     """Distances in metric-value form, and conversions of Chebyshev bounds to it."""
 
-    def __init__(self, kind: int, exponent: float):
-        self.kind, self.p = kind, exponent
+    def __init__(self, code: int, exponent: float):
+        self.code, self.p = code, exponent  # code: the Metric setting
 
     def value(self, diff: np.ndarray) -> np.ndarray:
         a = np.abs(diff)
-        if self.kind == EUCLIDEAN:
+        if self.code == EUCLIDEAN:
             return (a * a).sum(axis=-1)
-        if self.kind == MANHATTAN:
+        if self.code == MANHATTAN:
             return a.sum(axis=-1)
-        if self.kind == CHEBYSHEV:
+        if self.code == CHEBYSHEV:
             return a.max(axis=-1)
         return (a ** self.p).sum(axis=-1)
 
     def from_chebyshev(self, t):
         """A lower bound, in metric-value form, for points at Chebyshev distance >= t."""
         t = np.maximum(t, 0.0)
-        if self.kind == EUCLIDEAN:
+        if self.code == EUCLIDEAN:
             return t * t
-        if self.kind == MINKOWSKI:
+        if self.code == MINKOWSKI:
             return t ** self.p
         return t
 
     def distance(self, value):
-        if self.kind == EUCLIDEAN:
+        if self.code == EUCLIDEAN:
             return np.sqrt(value)
-        if self.kind == MINKOWSKI:
+        if self.code == MINKOWSKI:
             return value ** (1.0 / self.p)
         return value
 
     def ring_limit(self, d: int) -> int:
         """Rings of level-0 cells the exactness search may need (see module doc)."""
-        p = {EUCLIDEAN: 2.0, MANHATTAN: 1.0, CHEBYSHEV: math.inf}.get(self.kind, self.p)
+        p = {EUCLIDEAN: 2.0, MANHATTAN: 1.0, CHEBYSHEV: math.inf}.get(self.code, self.p)
         return int(math.floor(2.0 * d ** (1.0 / p))) + 2
 
 
@@ -145,7 +126,7 @@ class Grid:
     def __init__(self, s: Settings):
         self.s = s
         self.d = s.dimensions
-        self.kind = HASH_KINDS[s.hash]
+        self.hash_name = vocab.HASH.by_code(s.hash).identifier  # a key of hashes.HASHES
         self.depth = s.max_depth if s.grid == 1 else 0
         self.inv_scale = 1.0 / s.scale if s.scale != 0.0 else 0.0
 
@@ -155,7 +136,7 @@ class Grid:
         out = level < self.depth
         if not out.any():
             return out
-        h = hashes.cell_units(self.kind, list(cells.T), level, self.s.seed, hashes.SALT_SPLIT)[0]
+        h = hashes.cell_units(self.hash_name, list(cells.T), level, self.s.seed, hashes.SALT_SPLIT)[0]
         size = np.ldexp(1.0, -level)
         centre = (cells + 0.5) * size[:, None] * self.inv_scale
         g = np.array(self.s.density_gradient, dtype=np.float64)[: min(self.d, 3)]
@@ -164,7 +145,7 @@ class Grid:
 
     def points(self, cells: np.ndarray, level: np.ndarray) -> np.ndarray:
         """Feature points (m, d), in level-0 cell units, of leaves (cells, level)."""
-        h = np.stack(hashes.cell_units(self.kind, list(cells.T), level, self.s.seed,
+        h = np.stack(hashes.cell_units(self.hash_name, list(cells.T), level, self.s.seed,
                                        hashes.SALT_POINT)[: self.d], axis=1)
         size = np.ldexp(1.0, -np.asarray(level))
         return (cells + 0.5 + self.s.randomness * (h - 0.5)) * np.reshape(size, (-1, 1))
@@ -387,7 +368,7 @@ def search(q: np.ndarray, s: Settings, *, exact: bool = True) -> Search:
     u = np.ldexp(q, level[:, None]) - cells
     everyone = np.arange(len(q))
     result.candidate(everyone, cells, level)
-    neighborhood = _neighborhood_worley if s.traversal == 1 else _neighborhood_optimal
+    neighborhood = _neighborhood_worley if s.traversal == WORLEY else _neighborhood_optimal
     a = neighborhood(result, cells, level, u)
     if exact:
         _extend(result, level, a)
@@ -405,9 +386,9 @@ def outputs(found: Search, s: Settings) -> dict:
     cells = found.cells[:, slot]
     level = found.levels[:, slot]
     point = grid.points(cells, level) * grid.inv_scale
-    color = np.stack(hashes.cell_units(grid.kind, list(cells.T), level, s.seed,
+    color = np.stack(hashes.cell_units(grid.hash_name, list(cells.T), level, s.seed,
                                        hashes.SALT_COLOR)[:3], axis=1)
-    rand = hashes.cell_units(grid.kind, list(cells.T), level, s.seed, hashes.SALT_RANDOM)[0]
+    rand = hashes.cell_units(grid.hash_name, list(cells.T), level, s.seed, hashes.SALT_RANDOM)[0]
     d = s.dimensions
     position = np.zeros((len(cells), 3))
     position[:, : min(d, 3)] = point[:, : min(d, 3)]

@@ -13,11 +13,13 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from addon import vocabulary as vocab
+
 from .oracle import brute_force
 from .reference import Settings, query_points, sanitize, search
 from .tables import DIMENSIONS, tables
 
-GRIDS = {"uniform": 0, "adaptive": 1}
+GRIDS = {choice.identifier.lower(): choice.code for choice in vocab.GRID.choices}
 
 
 def random_queries(n: int, seed: int = 7) -> tuple[np.ndarray, np.ndarray]:

@@ -35,21 +35,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bpy_runner import REPO, run_bpy  # noqa: E402
 
+sys.path.insert(0, str(REPO))
+from addon import vocabulary as vocab  # noqa: E402
+
 # CELLULAR_PROBE_SHADER=path probes another file (e.g. a deliberately corrupted copy).
 SHADER_PATH = Path(os.environ.get("CELLULAR_PROBE_SHADER", REPO / "osl" / "cellular_noise.osl"))
 
-# Script-node inputs fed by the probe, with their socket type ("int", "float", "vector").
-SETTINGS = {
-    "Scale": "float", "Randomness": "float", "Exponent": "float", "Seed": "int",
-    "Dimensions": "int", "Feature": "int", "Metric": "int", "Grid": "int",
-    "MaxDepth": "int", "SplitProbability": "float", "DensityGradient": "vector",
-    "DensityOffset": "float", "Hash": "int", "Traversal": "int",
-}
-DEFAULTS = {
-    "Scale": 5.0, "Randomness": 1.0, "Exponent": 0.5, "Seed": 0, "Dimensions": 3,
-    "Feature": 0, "Metric": 0, "Grid": 0, "MaxDepth": 2, "SplitProbability": 0.5,
-    "DensityGradient": (0.0, 0.0, 0.0), "DensityOffset": 1.0, "Hash": 0, "Traversal": 0,
-}
+# Script-node inputs fed by the probe, with their OSL type ("int", "float", "vector"),
+# and their defaults: every setting of the shader (addon/vocabulary.py).
+SETTINGS = {name: vocab.shader_type(name) for name in vocab.shader_defaults()}
+DEFAULTS = vocab.shader_defaults()
 # What each pixel group emits: three floats named (probe result key, component).
 GROUPS = (
     (("Vector", 0), ("Vector", 1), ("Vector", 2)),
@@ -429,14 +424,9 @@ OUTPUT_KEYS = {"distance": "Distance", "color": "Color", "position": "Position",
                "w": "OutW", "random": "Random"}
 
 
-def snake(name: str) -> str:
-    return "".join("_" + c.lower() if c.isupper() and i else c.lower()
-                   for i, c in enumerate(name))
-
-
 def reference_settings(settings: dict):
     from generator.reference import Settings
-    return Settings(**{snake(name): (tuple(value) if isinstance(value, (list, tuple))
+    return Settings(**{vocab.snake(name): (tuple(value) if isinstance(value, (list, tuple))
                                      else value) for name, value in settings.items()})
 
 

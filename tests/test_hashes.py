@@ -47,7 +47,7 @@ KEYS = [((0, 0, 0, 0), 0, 0, 0), ((-1, 5, -7, 3), 2, 9, 1), ((123456, -654321, 7
 @pytest.mark.parametrize("cell, level, seed, salt", KEYS)
 @pytest.mark.parametrize("d", (2, 3, 4))
 def test_pcg_equals_the_unsigned_reference(cell, level, seed, salt, d):
-    got = [int(h) for h in hashes.cell_hash("pcg", [np.int64(c) for c in cell[:d]], level, seed, salt)]
+    got = [int(h) for h in hashes.cell_hash("PCG", [np.int64(c) for c in cell[:d]], level, seed, salt)]
     key = [c % M32 for c in cell[:d]]
     extra = _extra(seed, level, salt)
     want = _pcg_textbook(key[:3] + [key[3] ^ extra] if d == 4 else key + [extra])
@@ -58,12 +58,12 @@ def test_pcg_equals_the_unsigned_reference(cell, level, seed, salt, d):
 @pytest.mark.parametrize("d", (2, 3, 4))
 def test_mcg_equals_park_miller_with_big_integers(cell, level, seed, salt, d):
     primes = (73856093, 19349663, 83492791, 50331653)
-    got = [int(h) for h in hashes.cell_hash("mcg", [np.int64(c) for c in cell[:d]], level, seed, salt)]
+    got = [int(h) for h in hashes.cell_hash("MCG", [np.int64(c) for c in cell[:d]], level, seed, salt)]
     terms = [c * p for c, p in zip(cell[:d], primes)] + [_extra(seed, level, salt)]
     assert got == _park_miller_textbook(terms, len(got))
 
 
-@pytest.mark.parametrize("kind", ("pcg", "mcg"))
+@pytest.mark.parametrize("kind", ("PCG", "MCG"))
 def test_hash_values_fill_24_bits_and_vary(kind):
     x = np.arange(-500, 500)
     values = np.concatenate(hashes.cell_hash(kind, [x, 3 * x + 1, x // 2], 0, 0, 0))
@@ -74,8 +74,8 @@ def test_hash_values_fill_24_bits_and_vary(kind):
 
 def test_seed_level_and_salt_change_the_hash():
     x = np.arange(100)
-    base = hashes.cell_hash("pcg", [x, x, x], 0, 0, 0)[0]
+    base = hashes.cell_hash("PCG", [x, x, x], 0, 0, 0)[0]
     for args in ((1, 0, 0), (0, 1, 0), (0, 0, 1)):
         level, seed, salt = args
-        other = hashes.cell_hash("pcg", [x, x, x], level, seed, salt)[0]
+        other = hashes.cell_hash("PCG", [x, x, x], level, seed, salt)[0]
         assert np.mean(other == base) < 0.05

@@ -42,3 +42,47 @@ def test_is_self_contained(shader: Path):
     assert not re.search(r"^\s*#\s*pragma", text, re.MULTILINE), f"{shader.name} has a #pragma"
     includes = INCLUDE.findall(text)
     assert set(includes) <= {"stdosl.h"}, f"{shader.name} includes {includes}"
+
+
+INTERFACE = r'''
+import cycles.osl, addon.node_group as ng
+ng._ensure_oslquery()
+text = bpy.data.texts.new("shader.osl")
+text.from_string(open({source!r}).read())
+tree = bpy.data.materials.new("m").node_tree or bpy.data.node_groups.new("g", "ShaderNodeTree")
+node = tree.nodes.new("ShaderNodeScript")
+node.mode = "INTERNAL"
+node.script = text
+ok = cycles.osl.update_script_node(node, lambda kind, msg: None)
+def value(s):
+    v = getattr(s, "default_value", None)
+    return list(v) if hasattr(v, "__len__") else v
+report({{"ok": bool(ok),
+         "inputs": [(s.identifier, s.bl_idname, value(s)) for s in node.inputs],
+         "outputs": [(s.identifier, s.bl_idname) for s in node.outputs]}})
+'''
+
+
+@pytest.mark.bpy45
+def test_compiled_parameters_equal_the_vocabulary():
+    """Names, order, socket types and defaults of the compiled shader are those of
+    addon/vocabulary.py (the generator writes them from it)."""
+    from addon import vocabulary as vocab
+    shader = REPO / "osl" / "cellular_noise.osl"
+    result = run_bpy(INTERFACE.format(source=str(shader)))[-1]
+    assert result["ok"]
+    defaults = vocab.shader_defaults()
+    expected_inputs = []
+    for name in vocab.SHADER_INPUTS:
+        spec = vocab.parameter(name)
+        socket = "NodeSocketInt" if isinstance(spec, vocab.MenuSetting) else spec.socket_type
+        default = defaults.get(name)
+        expected_inputs.append([name, socket, list(default) if isinstance(default, tuple) else default])
+    got_inputs = [[n, t, v] for n, t, v in result["inputs"]]
+    got_inputs[0][2] = None  # Vector defaults to P: no constant default
+    expected_inputs[0][2] = None
+    assert [i[:2] for i in got_inputs] == [i[:2] for i in expected_inputs]
+    for (name, _t, got), (_n, _t2, want) in zip(got_inputs, expected_inputs):
+        if want is not None:
+            assert got == pytest.approx(want), name
+    assert [tuple(o) for o in result["outputs"]] == [(o.parameter, o.socket_type) for o in vocab.OUTPUTS]

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from addon import vocabulary as vocab
 from generator.reference import EXPONENT_RANGE, MAX_DEPTH, Settings, evaluate, sanitize
 
 RNG = np.random.default_rng(2)
@@ -56,10 +57,30 @@ def test_randomness_zero_puts_points_at_cell_centres():
                           evaluate(V, W, Settings(randomness=1.0))["distance"])
 
 
+def _means_the_same(given: dict, means: dict) -> None:
+    assert sanitize(Settings(**given)) == sanitize(Settings(**means))
+    out = evaluate(V, W, Settings(**given))
+    _finite(out)
+    assert np.array_equal(out["distance"], evaluate(V, W, Settings(**means))["distance"])
+
+
+# Codes that no menu offers: out of range, and the reserved ones (1D, Smooth F1, the
+# Blender hashes...) until they are built. Each means the menu's default (vocabulary rule).
+@pytest.mark.parametrize("given", [
+    dict(dimensions=7), dict(dimensions=-2), dict(dimensions=1),
+    dict(feature=12), dict(feature=-3), dict(feature=5), dict(feature=7),
+    dict(metric=9), dict(metric=-1), dict(hash=5), dict(hash=3), dict(traversal=2),
+    dict(grid=2),
+])
+def test_menu_codes_not_offered_mean_the_default(given):
+    (name, code), = given.items()
+    setting = vocab.MENU_BY_PARAMETER[next(p for p in vocab.MENU_BY_PARAMETER
+                                           if vocab.snake(p) == name)]
+    assert setting.by_code(code) is None, "the case must use a code the menu does not offer"
+    _means_the_same(given, {name: setting.default_code})
+
+
 @pytest.mark.parametrize("given, means", [
-    (dict(dimensions=7), dict(dimensions=3)), (dict(dimensions=-2), dict(dimensions=3)),
-    (dict(feature=12), dict(feature=4)), (dict(feature=-3), dict(feature=0)),
-    (dict(metric=9), dict(metric=0)), (dict(hash=5), dict(hash=0)),
     (dict(grid=1, max_depth=40), dict(grid=1, max_depth=MAX_DEPTH)),
     (dict(grid=1, max_depth=-4), dict(grid=1, max_depth=0)),
     (dict(metric=3, exponent=0.0), dict(metric=3, exponent=EXPONENT_RANGE[0])),
@@ -67,11 +88,8 @@ def test_randomness_zero_puts_points_at_cell_centres():
     (dict(metric=3, exponent=1e9), dict(metric=3, exponent=EXPONENT_RANGE[1])),
     (dict(grid=1, split_probability=3.0), dict(grid=1, split_probability=1.0)),
 ])
-def test_out_of_range_settings_mean_the_nearest_valid_ones(given, means):
-    assert sanitize(Settings(**given)) == sanitize(Settings(**means))
-    out = evaluate(V, W, Settings(**given))
-    _finite(out)
-    assert np.array_equal(out["distance"], evaluate(V, W, Settings(**means))["distance"])
+def test_numbers_outside_their_range_are_clamped(given, means):
+    _means_the_same(given, means)
 
 
 def test_seed_changes_the_pattern_and_settings_do_not_leak_between_calls():

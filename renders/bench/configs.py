@@ -10,10 +10,16 @@ A configuration is a dict (it travels to the bpy worker as JSON):
 """
 from __future__ import annotations
 
+from addon import vocabulary as vocab
+
 FEATURES = ("F1", "F2", "F3", "F4")
-HASHES = {"PCG": 0, "MCG": 1}
-TRAVERSALS = {"optimal": 0, "worley": 1}
+HASHES = {c.identifier: c.code for c in vocab.HASH.choices}
+TRAVERSALS = {c.identifier.lower(): c.code for c in vocab.TRAVERSAL.choices}
 DEPTHS = (1, 2, 3)
+# The shader settings the configurations vary: inputs of the benchmark's node group.
+CELLULAR_INPUTS = ("Dimensions", "Feature", "Traversal", "Hash", "Grid", "MaxDepth",
+                   "SplitProbability")
+assert set(CELLULAR_INPUTS) <= set(vocab.shader_defaults())
 # What each peer offers (see issue 6): Blender's Voronoi F1/F2 in 2D-4D, MaterialX's
 # mx_worleynoise2d/3d F1-F3 (float, vector2, vector3 outputs).
 BLENDER_FEATURES = (0, 1)
@@ -39,7 +45,8 @@ def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: st
 def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
              depth: int = 0) -> dict:
     inputs = {"Dimensions": dims, "Feature": feature, "Traversal": TRAVERSALS[traversal],
-              "Hash": HASHES[hash_], "Grid": 1 if depth else 0}
+              "Hash": HASHES[hash_],
+              "Grid": vocab.GRID.code("ADAPTIVE" if depth else "UNIFORM")}
     if depth:
         inputs.update(MaxDepth=depth, SplitProbability=0.5)
     return dict(name=cellular_name(dims, feature, traversal, hash_, depth), kind="cellular",

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import bpy
 
+from renders.bench.configs import CELLULAR_INPUTS
 from renders.bench.materialx import genosl_include_dir, worley_source
 
 REPO = Path(__file__).resolve().parents[2]
 SOURCES = {"cellular": REPO / "osl" / "cellular_noise.osl"}  # worker may point it elsewhere
-CELLULAR_SETTINGS = ("Dimensions", "Feature", "Traversal", "Hash", "Grid", "MaxDepth",
-                     "SplitProbability")
+CELLULAR_SETTINGS = CELLULAR_INPUTS
 MATERIALX_SETTINGS = ("Dimensions", "Feature")
 PLANE_SPACING = 10.0
 
