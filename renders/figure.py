@@ -12,10 +12,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+from renders.catalogue import SCENES, VARIANTS, still_name  # rows, columns
+
 REPO = Path(__file__).resolve().parent.parent
 
-SCENES = ("rock", "flake")          # figure rows
-VARIANTS = ("uniform", "adaptive")  # figure columns
 GRID_WORDS = {"uniform": "uniform", "adaptive": "non-uniform"}
 
 
@@ -26,7 +26,7 @@ def caption(scene: str, variant: str) -> str:
 
 
 def image_name(scene: str, variant: str) -> str:
-    return f"{scene}_{variant}.png"
+    return f"{still_name(scene, variant)}.png"
 
 
 class ToolMissing(RuntimeError):

@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from renders import figure  # noqa: E402  (after the path set-up above)
+from renders import catalogue, figure  # noqa: E402  (after the path set-up above)
 
 DEFAULT_OUT = REPO / "renders" / "out"
 DEFAULT_RESOLUTION = "400x300"
@@ -73,8 +73,8 @@ def positive_int(text: str) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="render.py", description="Render the rock and flake scenes of Figure 1.")
-    parser.add_argument("--scene", choices=[*figure.SCENES, "all"], default="all")
-    parser.add_argument("--variant", choices=[*figure.VARIANTS, "all"], default="all")
+    parser.add_argument("--scene", choices=[*catalogue.SCENES, "all"], default="all")
+    parser.add_argument("--variant", choices=[*catalogue.VARIANTS, "all"], default="all")
     parser.add_argument("--resolution", type=parse_resolution, default=DEFAULT_RESOLUTION,
                         help=f"WIDTHxHEIGHT or SIZE (square); default {DEFAULT_RESOLUTION}")
     parser.add_argument("--samples", type=positive_int, default=DEFAULT_SAMPLES,
@@ -91,8 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     args = build_parser().parse_args(script_arguments(argv))
-    args.scenes = figure.SCENES if args.scene == "all" else (args.scene,)
-    args.variants = figure.VARIANTS if args.variant == "all" else (args.variant,)
+    args.scenes = catalogue.SCENES if args.scene == "all" else (args.scene,)
+    args.variants = catalogue.VARIANTS if args.variant == "all" else (args.variant,)
     args.out = writable_folder(args.out)
     return args
 
@@ -237,7 +237,7 @@ def print_summary(timings: list[Timing], total: float, out: Path):
 
 def write_figure(args) -> Path | None:
     images = {(s, v): args.out / figure.image_name(s, v) for s in args.scenes for v in args.variants}
-    if len(images) < len(figure.SCENES) * len(figure.VARIANTS):
+    if len(images) < len(catalogue.SCENES) * len(catalogue.VARIANTS):
         print("figure1.png not written: it needs all four images (--scene all --variant all)")
         return None
     return figure.compose_figure(images, args.out / "figure1.png")

@@ -9,6 +9,10 @@ Each scene has a uniform and an adaptive variant that differ only in the Grid se
 every Cellular Noise node (camera, light and materials are shared). Needs bpy; the node
 comes from the repository's add-on package (``addon.new_node``), which builds a plain
 node group around an internal OSL Script node, so saved files render without the add-on.
+
+The farm's animations (``renders/catalogue.py``: ANIMATIONS) are these scenes with a
+motion keyframed in the file: the rock turns on a turntable; the flake's cells are 4D
+and their W advances, so the sparkle changes as the flakes move through the fourth axis.
 """
 from __future__ import annotations
 
@@ -21,7 +25,7 @@ import bpy
 from mathutils import Vector
 
 import addon
-from renders.figure import SCENES, VARIANTS
+from renders.catalogue import ANIMATIONS, SCENES, VARIANTS
 
 # Settings of the adaptive grid, shared by both scenes.
 ADAPTIVE_INPUTS = {"Max Depth": 2, "Split Probability": 0.5, "Density Offset": 1.0}
@@ -35,6 +39,7 @@ class Nodes:
     tree: bpy.types.NodeTree
     grid: str
     seed: int
+    dimensions: str = "3D"
     count: int = 0
 
     def new(self, kind: str, **inputs):
@@ -47,7 +52,8 @@ class Nodes:
 
     def cellular(self, feature: str, vector, scale: float, **inputs):
         """A Cellular Noise node on this variant's grid; each node gets its own seed."""
-        node = addon.new_node(self.tree, feature=feature, grid=self.grid)
+        node = addon.new_node(self.tree, dimensions=self.dimensions, feature=feature,
+                              grid=self.grid)
         values = {"Scale": scale, "Seed": self.seed + 17 * self.count, **inputs}
         if self.grid == "ADAPTIVE":
             values = {**ADAPTIVE_INPUTS, **values}
@@ -127,12 +133,13 @@ def principled(nodes: Nodes, **inputs):
     return bsdf
 
 
-def new_material(name: str, grid: str, seed: int) -> tuple[bpy.types.Material, Nodes]:
+def new_material(name: str, grid: str, seed: int,
+                 dimensions: str = "3D") -> tuple[bpy.types.Material, Nodes]:
     material = bpy.data.materials.new(name)
     if hasattr(material, "use_nodes") and not material.node_tree:
         material.use_nodes = True  # Blender 4.5; new materials already have a tree in 5.x
     material.node_tree.nodes.clear()
-    return material, Nodes(material.node_tree, grid, seed)
+    return material, Nodes(material.node_tree, grid, seed, dimensions)
 
 
 def object_coordinates(nodes: Nodes):
@@ -148,8 +155,8 @@ GRAIN_SCALES = (4.0, 9.0, 21.0)   # three octaves of mineral grains (F1)
 CRACK_SCALES = (2.5, 6.0)         # two octaves of cracks (F2-F1)
 
 
-def rock_material(grid: str, seed: int) -> bpy.types.Material:
-    material, nodes = new_material("Rock", grid, seed)
+def rock_material(grid: str, seed: int, dimensions: str = "3D") -> bpy.types.Material:
+    material, nodes = new_material("Rock", grid, seed, dimensions)
     coords = object_coordinates(nodes)
     grains = [nodes.cellular("F1", coords, scale) for scale in GRAIN_SCALES]
     cracks = [nodes.cellular("F2_F1", coords, scale) for scale in CRACK_SCALES]
@@ -218,8 +225,8 @@ FLAKE_SCALE = 45.0                       # cells per metre of the panel
 FLAKE_TILT = 0.35                        # how far a flake's normal leans
 
 
-def flake_material(grid: str, seed: int) -> bpy.types.Material:
-    material, nodes = new_material("Flake", grid, seed)
+def flake_material(grid: str, seed: int, dimensions: str = "3D") -> bpy.types.Material:
+    material, nodes = new_material("Flake", grid, seed, dimensions)
     flakes = nodes.cellular("F1", object_coordinates(nodes), FLAKE_SCALE)
     principled(nodes, **{"Base Color": flake_tint(nodes, flakes), "Metallic": 1.0,
                          "Roughness": 0.3, "Normal": flake_normal(nodes, flakes),
@@ -260,7 +267,7 @@ def flake_object(material) -> bpy.types.Object:
 
 @dataclass(frozen=True)
 class SceneSpec:
-    material: Callable[[str, int], bpy.types.Material]
+    material: Callable[[str, int, str], bpy.types.Material]  # (grid, seed, dimensions)
     subject: Callable[[bpy.types.Material], bpy.types.Object]
     camera_location: tuple[float, float, float]
     camera_target: tuple[float, float, float]
@@ -273,8 +280,10 @@ SPECS = {
 }
 
 
-def build(scene_name: str, variant: str, seed: int = 0) -> bpy.types.Scene:
-    """Empty the file and build ``scene_name`` ('rock' | 'flake') in ``variant``."""
+def build(scene_name: str, variant: str, seed: int = 0,
+          dimensions: str = "3D") -> bpy.types.Scene:
+    """Empty the file and build ``scene_name`` ('rock' | 'flake') in ``variant``, its
+    Cellular Noise nodes in ``dimensions`` (the stills are 3D)."""
     if scene_name not in SPECS or variant not in VARIANTS:
         raise ValueError(f"unknown scene/variant {scene_name!r}/{variant!r}: "
                          f"scenes {SCENES}, variants {VARIANTS}")
@@ -283,7 +292,7 @@ def build(scene_name: str, variant: str, seed: int = 0) -> bpy.types.Scene:
     scene.name = f"{scene_name}_{variant}"
     spec = SPECS[scene_name]
     grid = "ADAPTIVE" if variant == "adaptive" else "UNIFORM"
-    spec.subject(spec.material(grid, seed))
+    spec.subject(spec.material(grid, seed, dimensions))
     add_ground()
     add_sky(scene)
     add_sun()
@@ -392,3 +401,78 @@ def configure_render(scene, width: int, height: int, samples: int):
     settings.file_format = "PNG"
     settings.color_mode = "RGB"
     settings.color_depth = "8"
+
+
+# --- animations for the farm ------------------------------------------------------------
+
+def build_animation(name: str, seed: int = 0) -> bpy.types.Scene:
+    """Empty the file and build the animation ``name`` of catalogue.ANIMATIONS, its
+    motion keyframed; call ``configure_render`` and then ``set_frame_range`` on it."""
+    if name not in ANIMATIONS:
+        raise ValueError(f"unknown animation {name!r}: animations {tuple(ANIMATIONS)}")
+    animation = ANIMATIONS[name]
+    scene = build(animation.scene, animation.variant, seed, animation.dimensions)
+    scene.name = name
+    MOTIONS[name](scene, animation)
+    return scene
+
+
+def set_frame_range(scene, name: str):
+    """The animation's frames and rate (``configure_render`` makes every scene a still)."""
+    animation = ANIMATIONS[name]
+    scene.frame_start, scene.frame_end = animation.first_frame, animation.last_frame
+    scene.frame_current = animation.first_frame
+    scene.render.fps, scene.render.fps_base = animation.fps, 1.0
+
+
+def turn_rock(scene, animation):
+    """One turn about the vertical axis; the frame after the last equals the first, so
+    the turntable loops without a repeated frame."""
+    rock = bpy.data.objects["Rock"]
+    end = animation.last_frame + 1
+    for frame, angle in ((animation.first_frame, 0.0), (end, 2 * math.pi)):
+        rock.rotation_euler.z = angle
+        rock.keyframe_insert("rotation_euler", index=2, frame=frame)
+    set_linear(rock.animation_data)
+
+
+W_CELLS_PER_SECOND = 1.0  # how fast the flakes move through W
+
+
+def advance_w(scene, animation):
+    """The W input of every Cellular Noise node of the panel advances steadily (W is in
+    the node's scaled units: Scale cells per unit, as Vector)."""
+    material = bpy.data.materials["Flake"]
+    nodes = [n for n in material.node_tree.nodes if n.bl_idname == "ShaderNodeGroup"
+             and "W" in n.inputs]
+    if not nodes:
+        raise RuntimeError("the flake material has no Cellular Noise node with a W input")
+    seconds = (animation.last_frame + 1 - animation.first_frame) / animation.fps
+    for node in nodes:
+        socket = node.inputs["W"]
+        scale = node.inputs["Scale"].default_value
+        for frame, w in ((animation.first_frame, 0.0),
+                         (animation.last_frame + 1, W_CELLS_PER_SECOND * seconds / scale)):
+            socket.default_value = w
+            socket.keyframe_insert("default_value", frame=frame)
+    set_linear(material.node_tree.animation_data)
+
+
+def set_linear(animation_data):
+    """Linear interpolation on every keyframe of an action (steady motion), whether the
+    action keeps its curves directly (4.5) or in layered channel bags (5.x)."""
+    action = animation_data.action
+    for curve in action_fcurves(action, animation_data):
+        for key in curve.keyframe_points:
+            key.interpolation = "LINEAR"
+
+
+def action_fcurves(action, animation_data):
+    slot = getattr(animation_data, "action_slot", None)
+    if slot is not None and getattr(action, "layers", None):
+        from bpy_extras import anim_utils
+        return anim_utils.action_get_channelbag_for_slot(action, slot).fcurves
+    return action.fcurves
+
+
+MOTIONS = {"rock": turn_rock, "flake": advance_w}
