@@ -3,7 +3,7 @@ PY   := .venv/bin/python
 PY45 := .venv-bpy45/bin/python
 ARGS ?=
 
-.PHONY: venv generate check package test test-exhaustive render update-references bench clean
+.PHONY: venv generate check package test test-exhaustive render update-references bench farm clean
 
 venv:
 	@bash scripts/setup_env.sh
@@ -33,6 +33,10 @@ update-references: venv
 
 bench: venv
 	$(PY) renders/benchmark.py $(if $(QUICK),--quick,) $(ARGS)
+
+# make farm SCENE=flake FRAMES=1-48 ARGS="--partition long --time 00:20:00" (docs/farm.md)
+farm: venv
+	$(PY) renders/farm.py $(if $(SCENE),--scene $(SCENE),) $(if $(FRAMES),--frames $(FRAMES),) $(ARGS)
 
 clean:
 	rm -rf dist build renders/out tests/out

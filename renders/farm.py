@@ -249,14 +249,33 @@ def render_frames(engine, args, todo: list[int], command) -> list[int]:
     for attempt in range(args.retries + 1):
         remove_partials(args.out, args.stem, todo)
         progress = ProgressLine(args.out, args.stem, todo)
+        pass_started = time.time()
         engine.start(todo, command)
         wait_until_idle(engine, args.poll, progress.update)
         todo = missing_frames(args.out, args.stem, todo)
         if not todo:
             return []
-        print(f"frames {compact(todo)} failed (logs: {state_folder(args.out) / 'logs'})"
-              + ("; re-running them" if attempt < args.retries else ""), flush=True)
+        print(f"frames {compact(todo)} failed" + ("; re-running them" if attempt < args.retries
+                                                  else ""), flush=True)
+        for frame in todo:
+            print(f"  frame {frame}: {why_failed(args.out, args.stem, frame, pass_started)}",
+                  flush=True)
     return todo
+
+
+def why_failed(out: Path, stem: str, frame: int, since: float) -> str:
+    """What the task records and logs of this pass say about a frame that is missing."""
+    records = [r for r in frame_records(out, stem, since) if r["frame"] == frame]
+    logs = sorted((state_folder(out) / "logs").glob(f"{stem}_{frame:04d}.*"),
+                  key=lambda path: path.stat().st_mtime)
+    log = f"; log {logs[-1]}" if logs else ""
+    if not records:
+        return "no task started (see the scheduler's log)" + log
+    outcome = records[-1]["outcome"]
+    if outcome == "running":
+        return f"attempt {records[-1]['attempt']} ended before finishing (killed, out of " \
+               f"time, or its node failed)" + log
+    return outcome + log
 
 
 def resolve_inputs(args, renderer: str) -> tuple[Path, list[int]]:

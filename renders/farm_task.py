@@ -14,7 +14,8 @@ Slurm ids, seconds, outcome); the frame itself goes to .partial-<attempt>-STEM_#
 and is renamed to STEM_####.png once farm_frames.png_is_complete says so.
 
 Test hook: with CELLULAR_FARM_KILL_FRAME=N the first attempt at frame N is killed with
-SIGKILL in mid-render (renderer and task), as a node failure would; later attempts run.
+SIGKILL in mid-render (renderer and task, shortly after Blender has read the file), as a
+node failure would; later attempts run.
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -36,7 +38,8 @@ from renders.farm_frames import frame_path, partial_name, publish  # noqa: E402
 FARM_BPY = REPO / "renders" / "farm_bpy.py"
 BPY_PREFIX = "bpy:"
 KILL_FRAME_VARIABLE = "CELLULAR_FARM_KILL_FRAME"
-KILL_AFTER_SECONDS = 1.5  # the renderer is then opening the file or compiling shaders
+RENDER_STARTED = "Read blend:"   # Blender's line once the file is open; rendering follows
+KILL_AFTER_SECONDS = 0.5         # after that line: compiling shaders or sampling
 SLURM_IDS = ("SLURM_JOB_ID", "SLURM_ARRAY_JOB_ID", "SLURM_ARRAY_TASK_ID")
 
 
@@ -74,6 +77,12 @@ def kill_is_armed(out: Path, stem: str, frame: int) -> bool:
     return True
 
 
+def kill_attempt(process: subprocess.Popen, frame: int):
+    print(f"farm task: {KILL_FRAME_VARIABLE}={frame}: killing this attempt", flush=True)
+    process.kill()
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
 def render_frame(blend: str, out: str, stem: str, threads: str, renderer: str,
                  frame: str | None = None) -> int:
     number = int(frame if frame is not None else os.environ["SLURM_ARRAY_TASK_ID"])
@@ -91,12 +100,14 @@ def render_frame(blend: str, out: str, stem: str, threads: str, renderer: str,
     start = time.monotonic()
     command = renderer_command(renderer, blend, pattern, int(threads), number)
     print("farm task:", " ".join(command), flush=True)
-    process = subprocess.Popen(command)
-    if kill_is_armed(out_folder, stem, number):
-        time.sleep(KILL_AFTER_SECONDS)
-        print(f"farm task: {KILL_FRAME_VARIABLE}={number}: killing this attempt", flush=True)
-        process.kill()
-        os.kill(os.getpid(), signal.SIGKILL)
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               text=True, errors="replace")
+    armed = kill_is_armed(out_folder, stem, number)
+    for line in process.stdout:  # relayed to the task's log
+        print(line, end="", flush=True)
+        if armed and RENDER_STARTED in line:
+            armed = False
+            threading.Timer(KILL_AFTER_SECONDS, kill_attempt, (process, number)).start()
     status = process.wait()
     record["seconds"] = round(time.monotonic() - start, 3)
     try:

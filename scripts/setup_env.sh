@@ -45,3 +45,31 @@ make_venv .venv 3.13 bpy==5.3.0 numpy pytest openimageio
 if [ "${SKIP_BPY45:-0}" != 1 ]; then
   make_venv .venv-bpy45 3.11 bpy==4.5.15 numpy pytest
 fi
+
+# --- Slurm and munge for the farm (renders/farm.py, tests/test_farm_slurm.py) ----------
+# Debian's slurm-wlm and munge, from the system package manager (versions not pinned:
+# the distribution's). Only as root and only when missing; otherwise say why and go on:
+# the farm then renders with its local pool and the Slurm test reports itself skipped.
+install_slurm() {
+  local missing=0 cmd
+  for cmd in sbatch slurmctld slurmd munged mungekey; do
+    PATH="$PATH:/usr/sbin:/sbin" command -v "$cmd" >/dev/null 2>&1 || missing=1
+  done
+  [ "$missing" = 0 ] && return
+  if [ "${SKIP_SLURM:-0}" = 1 ]; then
+    echo "note: SKIP_SLURM=1: not installing slurm-wlm and munge"; return
+  fi
+  if [ "$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1; then
+    echo "note: slurm-wlm and munge are not installed and cannot be installed here" \
+         "(needs root and apt-get): make farm uses its local pool, the Slurm test is skipped"
+    return
+  fi
+  echo "installing slurm-wlm and munge with apt-get (for the farm and its Slurm test)"
+  if ! { DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge >/dev/null 2>&1 ||
+         { apt-get update -q >/dev/null &&
+           DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge >/dev/null; }; }; then
+    echo "note: apt-get could not install slurm-wlm and munge: make farm uses its local" \
+         "pool, the Slurm test is skipped"
+  fi
+}
+install_slurm
