@@ -50,17 +50,15 @@ def register():
     if getattr(bpy.app, "module", False):
         # bpy as a Python module (4.5 seen) hangs at interpreter exit while Python handlers,
         # classes or menu entries are registered: take ours away first.
-        atexit.register(_unregister_at_exit)
+        atexit.register(unregister)
     _registered = True
 
 
-def _unregister_at_exit():
-    if _registered:
-        unregister()
-
-
 def unregister():
+    """Safe to call again: Blender's own disable at exit follows our exit hook."""
     global _registered
+    if not _registered:
+        return
     import bpy
     from . import handlers, ui
     handlers.unregister_handlers()
@@ -69,5 +67,5 @@ def unregister():
     ui.unregister_dropdowns()
     for cls in reversed(ui.CLASSES):
         bpy.utils.unregister_class(cls)
-    atexit.unregister(_unregister_at_exit)
+    atexit.unregister(unregister)
     _registered = False
