@@ -1,4 +1,5 @@
 """python -m generator: deterministic output, --check catches stale files, safe OSL."""
+import os
 import re
 import shutil
 import subprocess
@@ -29,8 +30,18 @@ def test_check_names_a_stale_file(tmp_path):
     assert "old.osl" in cli.stale(tmp_path / "osl")
 
 
-def test_output_is_deterministic():
-    assert emit_osl.generate() == emit_osl.generate()
+def _generated_in_fresh_process(hash_seed: str, cwd=REPO) -> str:
+    code = "import json; from generator import emit_osl; print(json.dumps(emit_osl.generate()))"
+    result = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
+                            timeout=120, env={**os.environ, "PYTHONHASHSEED": hash_seed})
+    assert result.returncode == 0, result.stderr
+    return result.stdout
+
+
+def test_output_does_not_depend_on_the_process():
+    """Two interpreters with different string hashing (set and dict-of-set orders) write
+    the same bytes; --check alone would only turn such a dependence into a flaky failure."""
+    assert _generated_in_fresh_process("1") == _generated_in_fresh_process("2")
 
 
 def test_osl_is_self_contained_and_never_trips_the_compiler():
