@@ -1,18 +1,20 @@
 """Bad input never breaks the shader (issue 3, item 5): NaN/Inf vectors (made with math
-nodes, as a user could), coordinates of 1e7, Scale 0 or negative, out-of-range
-Dimensions/Feature/Metric/Grid/MaxDepth, Randomness outside [0, 1], Exponent <= 0.
+nodes, as a user could), coordinates of 1e7, Scale 0 or negative, menu codes no menu
+offers (out of range or reserved), MaxDepth out of range, Randomness outside [0, 1],
+Exponent <= 0.
 
 All cases share one render. Each must finish quickly, give finite outputs, and equal
 the reference, which documents the values (generator.reference.sanitize: out-of-range
-settings fall back to defined ones; query_points: non-finite coordinates become 0)."""
+settings fall back to defined ones; query_points: non-finite coordinates become 0). A
+menu code must also render exactly as the code addon/vocabulary.py says it means."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+import generator.reference  # noqa: F401 (a broken reference fails this suite, never skips it)
+from addon import vocabulary as vocab
 from cycles_probe import compare_all, probe
-
-pytest.importorskip("generator.reference", reason="generator/reference.py has not landed yet")
 
 QUERIES = 200
 RENDER_SECONDS_LIMIT = 120.0  # a hang detector: the render (mostly JIT) took 13.5 s here
@@ -29,18 +31,9 @@ CASES = {
     "Scale 0": {"Scale": 0.0},
     "Scale -5": {"Scale": -5.0},
     "Scale -5, adaptive": {"Scale": -5.0, "Grid": 1, "DensityGradient": (0.3, 0.0, 0.0)},
-    "Dimensions 1": {"Dimensions": 1},
-    "Dimensions 5": {"Dimensions": 5},
-    "Dimensions -1": {"Dimensions": -1},
-    "Feature -1": {"Feature": -1},
-    "Feature 9": {"Feature": 9},
-    "Metric -1": {"Metric": -1},
-    "Metric 7": {"Metric": 7},
-    "Grid 3": {"Grid": 3},
     "MaxDepth -2": {"Grid": 1, "MaxDepth": -2},
     "MaxDepth 50": {"Grid": 1, "MaxDepth": 50, "SplitProbability": 1.0},
     "SplitProbability 3": {"Grid": 1, "SplitProbability": 3.0},
-    "Hash 5, Traversal -1": {"Hash": 5, "Traversal": -1},
     "Randomness -0.5": {"Randomness": -0.5},
     "Randomness 1.5": {"Randomness": 1.5, "Feature": 3},
     "Exponent 0": {"Metric": 3, "Exponent": 0.0},
@@ -48,6 +41,26 @@ CASES = {
     "Exponent 1e-6, 4D": {"Metric": 3, "Exponent": 1e-6, "Dimensions": 4},
     "Exponent 1e6": {"Metric": 3, "Exponent": 1e6},
 }
+
+
+def menu_codes_to_try(setting: vocab.MenuSetting) -> list[int]:
+    """Every reserved code, the codes just outside all named ones, and huge ones."""
+    named = [c.code for c in setting.choices] + [r.code for r in setting.reserved]
+    return sorted({*(r.code for r in setting.reserved), min(named) - 1, max(named) + 1,
+                   -10 ** 9, 10 ** 9})
+
+
+# One case per code, the other settings at their defaults; MENU_MEANING names the case
+# that sets the code the vocabulary says it means (itself once a reserved code is built).
+MENU_CASES, MENU_MEANING = {}, {}
+for _setting in vocab.MENU_SETTINGS:
+    for _code in menu_codes_to_try(_setting):
+        _name = f"{_setting.parameter} {_code}"
+        MENU_CASES[_name] = {_setting.parameter: _code}
+        _meaning = f"{_setting.parameter} means {_setting.sanitize(_code)}"
+        CASES.setdefault(_meaning, {_setting.parameter: _setting.sanitize(_code)})
+        MENU_MEANING[_name] = _meaning
+CASES.update(MENU_CASES)
 
 
 def case_queries(rng) -> np.ndarray:
@@ -105,3 +118,13 @@ def test_outputs_are_the_references(bad_input, name):
     assert failing == 0, (
         f"{name}: {failing} of {QUERIES} queries differ from the "
         f"reference:\n{comparison.example(2)}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(MENU_CASES))
+def test_menu_codes_render_as_the_code_they_mean(bad_input, name):
+    """The shader follows addon/vocabulary.py: a code no choice has means the default."""
+    values = bad_input[0].values
+    given, meant = values[list(CASES).index(name)], values[list(CASES).index(MENU_MEANING[name])]
+    differ = [out for out in OUTPUTS if not np.array_equal(given[out], meant[out], equal_nan=True)]
+    assert not differ, f"{name} does not render as {MENU_MEANING[name]}: {differ} differ"
