@@ -150,6 +150,7 @@ class Slurm:
     def check_shared_folder(self, folder: Path, task_python: list[str], timeout: float):
         """Run a tiny job that must see a token written here, and write one back, so a
         missing shared filesystem is found before any frame is submitted."""
+        folder.mkdir(parents=True, exist_ok=True)
         token = folder / f"probe-{uuid.uuid4().hex}"
         token.write_text("written on the submit host")
         seen = token.with_name(token.name + ".seen")

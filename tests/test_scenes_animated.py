@@ -9,6 +9,8 @@ import pytest
 from bpy_runner import run_bpy
 from renders.catalogue import ANIMATIONS
 
+pytestmark = pytest.mark.bpy45
+
 
 @pytest.fixture(scope="module")
 def played(tmp_path_factory) -> dict:
