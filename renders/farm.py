@@ -158,6 +158,7 @@ class ProgressLine:
         self.out, self.stem, self.frames = out, stem, frames
         self.start = time.monotonic()
         self.failed: list[int] = []
+        self.done, self.last_done = 0, self.start   # frames done, and when the last one was
 
     def update(self, states: dict[int, str]):
         # `states` was read before the files: a frame gone from it has finished writing.
@@ -166,12 +167,18 @@ class ProgressLine:
         self.failed = sorted(missing - set(states))
         running = sum(1 for s in states.values() if s == RUNNING)
         queued = sum(1 for s in states.values() if s == QUEUED)
-        elapsed = time.monotonic() - self.start
+        now = time.monotonic()
+        if done > self.done:
+            self.done, self.last_done = done, now
         left = "unknown until a frame is done"
         if done and states:
-            left = f"about {elapsed / done * (len(missing) - len(self.failed)):.0f} s"
+            # The pace so far (frames finish in parallel), less the time since the last.
+            pace = (self.last_done - self.start) / done
+            pending = len(missing) - len(self.failed)
+            left = f"about {max(0.0, pace * pending - (now - self.last_done)):.0f} s"
         elif not states:
             left = "0 s"
+        elapsed = now - self.start
         print(f"  {self.stem}: {done}/{len(self.frames)} frames done, {len(self.failed)} "
               f"failed, {running} running, {queued} queued; {elapsed:.0f} s elapsed, "
               f"time left {left}", flush=True)

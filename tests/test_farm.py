@@ -110,6 +110,20 @@ def test_a_missing_blend_fails_with_a_message(tmp_path, capsys):
     assert status == 2 and f"--blend {tmp_path / 'shot.blend'}: no such file" in output
 
 
+def test_frames_made_with_other_settings_are_never_mixed_in(tmp_path, capsys):
+    record = state_folder(tmp_path) / "rock.settings.json"
+    record.parent.mkdir()
+    record.write_text(json.dumps({"scene": "rock", "resolution": [1280, 720], "samples": 64,
+                                  "seed": 0}))
+    (tmp_path / "rock.blend").write_bytes(b"BLENDER")
+    frame = farm_frames.frame_path(tmp_path, "rock", 1)
+    frame.write_bytes(png_bytes())
+    status, output = run_farm(capsys, "--scene", "rock", "--frames", "1", "--out", str(tmp_path),
+                              "--engine", "local", *SMALL)
+    assert status == 2 and "holds 1 rock frames made with" in output and "--fresh" in output
+    assert frame.read_bytes() == png_bytes()
+
+
 def fake_slurm(folder: Path, sinfo_status: int) -> Path:
     """sbatch/sinfo stand-ins on PATH: sbatch logs its arguments and runs nothing, like a
     cluster whose nodes never see the submit host's folder."""
@@ -126,11 +140,14 @@ def fake_slurm(folder: Path, sinfo_status: int) -> Path:
 def test_no_shared_folder_is_an_error_before_any_frame_is_submitted(tmp_path, capsys, monkeypatch):
     bin_folder = fake_slurm(tmp_path / "bin", sinfo_status=0)
     monkeypatch.setenv("PATH", f"{bin_folder}{os.pathsep}{os.environ['PATH']}")
-    engine = farm_engines.Slurm(tmp_path / "logs", "flake", threads=1, partition="render")
+    engine = farm_engines.Slurm(tmp_path / "logs", "flake", threads=2, partition="render",
+                                time_limit="00:10:00", extra=["--account=vis"])
     with pytest.raises(farm_engines.EngineError, match="no shared folder between this host"):
         engine.check_shared_folder(tmp_path, ["python3", "farm_task.py"], timeout=30)
     calls = (bin_folder / "sbatch.calls").read_text().splitlines()
-    assert len(calls) == 1 and "--wait" in calls[0] and "--partition=render" in calls[0]
+    assert len(calls) == 1 and "--wait" in calls[0]
+    for option in ("--partition=render", "--time=00:10:00", "--account=vis", "--cpus-per-task=2"):
+        assert option in calls[0].split()
     assert "--array" not in calls[0]  # the probe only: no frame was submitted
 
 
@@ -186,6 +203,28 @@ def test_local_pool_reruns_only_missing_or_damaged_frames(tmp_path, capsys, monk
     settings = json.loads((state_folder(out) / "flake.settings.json").read_text())
     assert settings["resolution"] == [64, 48] and settings["samples"] == 1
 
+    status, output = run_farm(capsys, "--blend", str(out / "flake.blend"), "--frames", "70-80",
+                              "--out", str(out), "--engine", "local")
+    assert status == 2 and "frames 73-80 are outside flake.blend's frame range 1-72" in output
+
     from renders import compare
     moved = compare.compare_images(farm_frames.frame_path(out, "flake", 13), first)
     assert not moved.passed, f"flake frames 1 and 13 look alike: {moved.describe()}"
+
+
+def test_progress_counts_frames_and_estimates_the_time_left(tmp_path, capsys, monkeypatch):
+    clock = iter([100.0, 110.0, 130.0, 140.0])  # start, then three polls
+    monkeypatch.setattr(farm.time, "monotonic", lambda: next(clock))
+    progress = farm.ProgressLine(tmp_path, "f", [1, 2, 3, 4, 5])
+    progress.update({f: farm_engines.QUEUED for f in (1, 2, 3, 4, 5)})
+    assert "0/5 frames done, 0 failed, 0 running, 5 queued; 10 s elapsed, time left " \
+           "unknown until a frame is done" in capsys.readouterr().out
+    for frame in (1, 2):
+        farm_frames.frame_path(tmp_path, "f", frame).write_bytes(png_bytes())
+    # frame 3 left the queue without a frame: failed; 2 done in 30 s: 15 s a frame
+    progress.update({4: farm_engines.RUNNING, 5: farm_engines.QUEUED})
+    assert "2/5 frames done, 1 failed, 1 running, 1 queued; 30 s elapsed, time left about " \
+           "30 s" in capsys.readouterr().out
+    progress.update({4: farm_engines.RUNNING, 5: farm_engines.QUEUED})
+    assert "40 s elapsed, time left about 20 s" in capsys.readouterr().out
+    assert progress.failed == [3]
