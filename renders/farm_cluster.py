@@ -124,7 +124,7 @@ class OneNodeCluster:
         conf.write_text(slurm_conf(folder, host, self.cpus, self.memory_mb))
         self.env = {**os.environ, "SLURM_CONF": str(conf), "PATH": system_path()}
         self.spawn("slurmctld", ["slurmctld", "-D", "-f", str(conf)])
-        self.spawn("slurmd", ["slurmd", "-D", "-f", str(conf)])
+        self.spawn("slurmd", ["slurmd", "-D", "-f", str(conf), "-N", host])  # whatever the domain
         self.wait_for(self.node_is_idle, "the node to be idle in sinfo")
 
     def spawn(self, name: str, argv: list[str]):
