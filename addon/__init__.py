@@ -11,7 +11,7 @@ Public API (works without the add-on being registered, e.g. from render scripts)
     node.inputs['Scale'].default_value = 8.0   # value inputs are plain sockets
 
 The node is a plain node group holding an OSL Script node, so .blend files render
-without the add-on (Cycles, Open Shading Language on, CPU or OptiX).
+without the add-on (Cycles, Open Shading Language on; tested on the CPU, OptiX untested).
 """
 import atexit
 
