@@ -3,12 +3,19 @@
 One shader, ``cellular_noise``, self-contained (it includes only stdosl.h): the hashes
 are emitted from ``hashes`` (the same statement text the reference executes), the
 tables from ``tables``, and the traversal below mirrors ``reference`` step for step.
-Per dimension the code is written out from one template (components named x0, x1, ...),
-so each dimension gets small, readable, fully scalar functions.
+Per dimension the code is written out from one set of templates (axes named x, y, z, w),
+so each dimension gets small, fully scalar functions: no array is indexed by a run-time
+value in the hot loop (Cycles range-checks such accesses) except the order table itself.
+
+Arithmetic is cell-local, as in Blender's Voronoi: a point's offset from the query is
+(integer cell difference) + (position in the cell) - (query's position in its cell), so
+it stays exact however far the query is from the origin.
 
 Dimension, feature, metric, grid and traversal are shader parameters: when they are
 constants (unconnected, or constant-folded Menu Switches), OSL's runtime optimizer
 removes the branches that are not taken, so one file serves every setting.
+
+Templates are Python f-strings throughout; ``_axes`` repeats a line per axis.
 """
 from __future__ import annotations
 
@@ -21,9 +28,24 @@ from .tables import DIMENSIONS, tables
 SHADER_NAME = "cellular_noise"
 OSL_FILE = "cellular_noise.osl"
 
+AXES = "xyzw"
 OFFSET_BITS = 3  # each canonical offset coordinate + 2, in 3 bits
 NEIGHBOR_ID_SHIFT = 12  # 10 bits of neighbor id (608 < 1024)
 PRIMARY_BIT = 22        # set on primary neighbors: the loop tests their threshold
+STACK_BITS = 5          # the descent's next-child index per level (0 .. 2^d) in 5 bits
+
+
+def _axes(d: int, line, sep: str = "\n") -> str:
+    """line(axis) for each axis name of dimension d, joined."""
+    return sep.join(line(a) for a in AXES[:d])
+
+
+def _names(d: int, prefix: str) -> str:
+    return _axes(d, lambda a: f"{prefix}{a}", ", ")
+
+
+def _params(d: int, osl_type: str, prefix: str) -> str:
+    return _axes(d, lambda a: f"{osl_type} {prefix}{a}", ", ")
 
 
 def _nested(fn: str, items: list[str]) -> str:
@@ -34,10 +56,6 @@ def _nested(fn: str, items: list[str]) -> str:
     return expr
 
 
-def _c(prefix: str, d: int, sep: str = ", ") -> str:
-    return sep.join(f"{prefix}{i}" for i in range(d))
-
-
 def _table(kind: str, name: str, values, per_line: int = 12) -> str:
     """A table as an accessor function: OSL has no global variables, and a local array
     initialised from constants is folded into a constant by OSL's optimizer."""
@@ -46,14 +64,6 @@ def _table(kind: str, name: str, values, per_line: int = 12) -> str:
     body = ",\n        ".join(rows)
     return (f"{kind} {name}(int i)\n{{\n    {kind} table[{len(text)}] = {{\n        {body}\n    }};\n"
             f"    return table[i];\n}}\n")
-
-
-def _int_array(name: str, values) -> str:
-    return _table("int", name, values)
-
-
-def _float_array(name: str, values) -> str:
-    return _table("float", name, values)
 
 
 def _pack_offset(offset) -> int:
@@ -92,29 +102,26 @@ def _hash_function(hdef: hashes.HashDef) -> str:
 
 def _cell_hash(d: int) -> str:
     """cell_hash_Nd(hash, cell, level, seed, salt) -> 4 ints in [0, 2^24)."""
-    cells = _c("x", d)
+    cells = _names(d, "cell_")
     pcg, mcg = hashes.HASHES[("PCG", d)], hashes.HASHES[("MCG", d)]
-    pcg_args = ("x0, x1, x2, x3 ^ extra" if d == 4 else f"{cells}, extra")
-    outs = ["h0", "h1", "h2", "h3"]
-    pcg_outs = ", ".join(outs[:len(pcg.outputs)])
-    mcg_outs = ", ".join(outs[:len(mcg.outputs)])
-    params = ", ".join(f"int x{i}" for i in range(d))
+    pcg_args = "cell_x, cell_y, cell_z, cell_w ^ extra" if d == 4 else f"{cells}, extra"
+    outs = ["hash_x", "hash_y", "hash_z", "hash_w"]
     return f"""\
-void cell_hash_{d}d(int hash, {params}, int level, int seed, int salt,
-                  output int h0, output int h1, output int h2, output int h3)
+void cell_hash_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed, int salt,
+                  output int hash_x, output int hash_y, output int hash_z, output int hash_w)
 {{
     int extra = key_extra(seed, level, salt);
-    h3 = 0;
+    hash_w = 0;
     if (hash == HASH_MCG)
-        {mcg.name}({cells}, extra, {mcg_outs});
+        {mcg.name}({cells}, extra, {", ".join(outs[:len(mcg.outputs)])});
     else
-        {pcg.name}({pcg_args}, {pcg_outs});
+        {pcg.name}({pcg_args}, {", ".join(outs[:len(pcg.outputs)])});
 }}
 """
 
 
 # --------------------------------------------------------------------------------------
-# per-dimension traversal
+# per-dimension tables and traversal
 
 
 def _tables_osl(d: int) -> str:
@@ -123,313 +130,460 @@ def _tables_osl(d: int) -> str:
     order = [_pack_offset(T.neighbors[n]) | (int(n) << NEIGHBOR_ID_SHIFT)
              | (int(T.is_primary(n)) << PRIMARY_BIT) for n in canonical]
     worley = [_pack_offset(T.neighbors[n]) for n in T.worley_order]
-    starts = [k for k, n in enumerate(canonical) if T.is_primary(n)]
-    base, sign, axis = [], [], []
-    for k in starts:
-        o = T.neighbors[canonical[k]]
-        ax = int(next(i for i in range(d) if o[i]))
-        ring = abs(int(o[ax]))
-        base.append(ring - 0.5)
-        sign.append(1.0 if o[ax] < 0 else -1.0)
-        axis.append(ax)
-    depth = [w for n in range(T.n_neighbors) for w in _pack_children(T.depth_orders[n])]
+    children = [w for n in range(T.n_neighbors) for w in _pack_children(T.depth_orders[n])]
     return "".join([
         f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n",
-        f"// Optimal order of the canonical region: offsets (3 bits each, +2) | neighbor id << {NEIGHBOR_ID_SHIFT}\n"
-        f"// | primary << {PRIMARY_BIT}.\n",
-        _int_array(f"order_{d}d", order),
-        "// Primary j of the order: its threshold is base + sign * a[axis].\n",
-        _float_array(f"primary_base_{d}d", base),
-        _float_array(f"primary_sign_{d}d", sign),
-        _int_array(f"primary_axis_{d}d", axis),
+        "// Optimal order of the canonical region: offsets (3 bits per axis, + 2)\n"
+        "// | neighbor id << NEIGHBOR_ID_SHIFT | PRIMARY_FLAG on primary neighbors.\n",
+        _table("int", f"order_{d}d", order),
         "// Worley's fixed order: real offsets, packed as above.\n",
-        _int_array(f"worley_{d}d", worley),
-        f"// Depth order per neighbor id: child ids nearest first, 4 bits each, {max(1, (1 << d) // 8)} int(s) per neighbor.\n",
-        _int_array(f"depth_{d}d", depth),
+        _table("int", f"worley_order_{d}d", worley),
+        f"// Children of each neighbor id nearest first (canonical region): child ids, 4 bits\n"
+        f"// each, {_child_words(d)} int(s) per neighbor.\n",
+        _table("int", f"child_order_{d}d", children),
     ])
+
+
+def _child_words(d: int) -> int:
+    return max(1, (1 << d) // 8)
+
+
+def _query_struct() -> str:
+    axes4 = lambda fmt: " ".join(fmt.format(a) for a in AXES)  # noqa: E731
+    return f"""\
+// One query, prepared once: its level-0 cell and position in it, its leaf, the
+// symmetry that maps the canonical region's order onto its own region, and the
+// per-axis gap terms (metric-value form) from which the traversal tests neighbors.
+struct Query {{
+    {axes4("int cell_{};")}         // level-0 cell
+    {axes4("float local_{};")}     // position in the level-0 cell, [0, 1)
+    int level;                     // leaf level (0 on the uniform grid)
+    {axes4("int leaf_{};")}         // leaf cell at that level
+    // Canonical axis k is real axis a when rank_a == k; the real offset along a is
+    // sign_a * canonical offset k, and a child bit along a is canonical bit k ^ flip_a.
+    {axes4("int shift_{};")}       // 3 * rank: where the offset of axis a is in an entry
+    {axes4("int sign_{};")}
+    {axes4("int rank_{};")}
+    {axes4("int flip_{};")}
+    // Metric value of the gap from the query to the neighbor slab at offset -2, -1, +1, +2.
+    {axes4("float gap_minus2_{};")}
+    {axes4("float gap_minus1_{};")}
+    {axes4("float gap_plus1_{};")}
+    {axes4("float gap_plus2_{};")}
+    float outside;                 // Chebyshev distance to everything outside the neighborhood
+    float margin;                  // distance from the query to its level-0 cell's boundary
+}};
+
+// The n nearest points so far: metric values ascending, and their leaves (slot k:
+// value_k, level_k and cell cell_x_k, ...). Scalars, not arrays: no run-time indices.
+struct Nearest {{
+    float value_0, value_1, value_2, value_3;
+    int level_0, level_1, level_2, level_3;
+    int cell_x_0, cell_y_0, cell_z_0, cell_w_0;
+    int cell_x_1, cell_y_1, cell_z_1, cell_w_1;
+    int cell_x_2, cell_y_2, cell_z_2, cell_w_2;
+    int cell_x_3, cell_y_3, cell_z_3, cell_w_3;
+}};
+
+// Where the search is: the own leaf, the neighborhood (position in the order), the
+// exactness rings (ring and position in its (2 ring + 1)^d block), then done; and the
+// subtree being searched on the adaptive grid (top < 0: none).
+struct Walk {{
+    int phase;
+    int position;
+    int ring;
+    int index;
+    int top;                       // depth in the subtree
+    int stack;                     // next child index per depth, 5 bits each
+    {axes4("int parent_{};")}
+    int parent_level;
+    int order_at;                  // the neighbor's child order (< 0: 0, 1, 2, ...)
+}};
+
+float nth_value(int n, Nearest nearest)
+{{
+    if (n == 1)
+        return nearest.value_0;
+    if (n == 2)
+        return nearest.value_1;
+    if (n == 3)
+        return nearest.value_2;
+    return nearest.value_3;
+}}
+"""
+
+
+def _move_slot(d: int, src: int, dst: int, indent: str) -> str:
+    fields = ["value", "level"] + [f"cell_{a}" for a in AXES[:d]]
+    return "\n".join(f"{indent}nearest.{f}_{dst} = nearest.{f}_{src};" for f in fields)
+
+
+def _set_slot(d: int, slot: int, indent: str) -> str:
+    return "\n".join([f"{indent}nearest.value_{slot} = value;", f"{indent}nearest.level_{slot} = level;"]
+                     + [f"{indent}nearest.cell_{a}_{slot} = cell_{a};" for a in AXES[:d]])
+
+
+def _insert(d: int) -> str:
+    """Insertion into the n best, unrolled over the 4 slots (n folds when constant)."""
+    steps = []
+    for slot in (3, 2, 1):
+        steps.append(f"""\
+    if (n > {slot}) {{
+        if (value >= nearest.value_{slot - 1}) {{
+{_set_slot(d, slot, "            ")}
+            return;
+        }}
+{_move_slot(d, slot - 1, slot, "        ")}
+    }}""")
+    same = " || ".join(
+        f"(n > {k} && nearest.level_{k} == level && "
+        + _axes(d, lambda a, k=k: f"nearest.cell_{a}_{k} == cell_{a}", " && ") + ")"
+        for k in range(4))
+    return f"""
+// Whether leaf (cell, level) is among the n best already (a coarse leaf of the adaptive
+// grid is reached through several neighbors).
+int is_nearest_{d}d(int n, Nearest nearest, {_params(d, "int", "cell_")}, int level)
+{{
+    return {same};
+}}
+
+// Insert a point whose value is below the n-th best; equal values keep their order.
+void insert_{d}d(int n, float value, {_params(d, "int", "cell_")}, int level, output Nearest nearest)
+{{
+{chr(10).join(steps)}
+{_set_slot(d, 0, "    ")}
+}}
+"""
+
+
+def _metric(d: int) -> str:
+    terms = lambda fmt: " + ".join(fmt.format(a) for a in AXES[:d])  # noqa: E731
+    return f"""
+// Distances are compared as "metric values": squared for Euclidean, sum |x|^p for Minkowski.
+float metric_value_{d}d(CellularSettings settings, {_params(d, "float", "delta_")})
+{{
+    if (settings.metric == METRIC_MANHATTAN)
+        return {terms("abs(delta_{})")};
+    if (settings.metric == METRIC_CHEBYCHEV)
+        return {_nested("max", [f"abs(delta_{a})" for a in AXES[:d]])};
+    if (settings.metric == METRIC_MINKOWSKI)
+        return {terms("pow(abs(delta_{}), settings.exponent)")};
+    return {terms("delta_{0} * delta_{0}")};
+}}
+"""
 
 
 def _dimension_osl(d: int) -> str:
     T = tables(d)
     n_children = 1 << d
-    words = max(1, n_children // 8)
-    X = _c("x", d)
-    iparams = ", ".join(f"int x{i}" for i in range(d))
-    fparams_q = ", ".join(f"float q{i}" for i in range(d))
-    q_args = _c("q", d)
-
-    def lines(fmt: str, sep: str = "\n") -> str:
-        return sep.join(fmt.format(i=i) for i in range(d))
-
-    def transform(src: str, dst: str, base: str, indent: str) -> str:
-        """dst_i = base_i + sum_k src_k * M[k][i]: canonical to real offsets."""
-        return "\n".join(
-            f"{indent}int {dst}{i} = {base.format(i=i)} + " +
-            " + ".join(f"{src}{k} * M[{4 * k + i}]" for k in range(d)) + ";"
-            for i in range(d))
-
-    def unpack(indent: str) -> str:
-        return "\n".join(f"{indent}int o{i} = ((packed >> {OFFSET_BITS * i}) & 7) - 2;"
-                         for i in range(d))
-
-    sort_pairs = {2: [(0, 1)], 3: [(0, 1), (1, 2), (0, 1)],
-                  4: [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)]}[d]
-    sort_code = "\n".join(
-        f"    if (a[{j}] > a[{i}]) {{ float t = a[{i}]; a[{i}] = a[{j}]; a[{j}] = t; "
-        f"int s = axis[{i}]; axis[{i}] = axis[{j}]; axis[{j}] = s; }}"
-        for i, j in sort_pairs)
-
-    # the ring's cells by one flat loop over the (2r+1)^d block: small code, quick to JIT
-    strides = ["t"] + [f"(t / {'(' if i > 1 else ''}{' * '.join(['side'] * i)}{')' if i > 1 else ''})"
-                       for i in range(1, d)]
-    ring_decode = "\n".join(f"            int o{i} = {strides[i]} % side - r;" for i in range(d))
-
+    words = _child_words(d)
+    cell_params = _params(d, "int", "cell_")
+    cells = _names(d, "cell_")
+    leaf_cells = _axes(d, lambda a: f"query.leaf_{a}", ", ")
+    # a neighbor is tested by its per-axis gap terms: summed, or the largest for Chebyshev
+    gap_terms = [f"gap_term(offset_{a}, query.gap_minus2_{a}, query.gap_minus1_{a}, "
+                 f"query.gap_plus1_{a}, query.gap_plus2_{a})" for a in AXES[:d]]
+    ring_block = " * ".join(["side"] * d)
+    ring_strides = {a: "walk.index" + (f" / {' / '.join(['side'] * i)}" if i else "")
+                    for i, a in enumerate(AXES[:d])}
     return f"""
 // ---- {d}D ---------------------------------------------------------------------------
-
-// Feature point of leaf (cell, level), in level-0 cell units, and its metric value.
-float point_value_{d}d(CellularParams P, {fparams_q}, {iparams}, int level,
-                      output float p[4])
+{_metric(d)}{_insert(d)}
+// Metric value of the distance from the query to the feature point of leaf (cell, level).
+float point_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
 {{
-    int h0, h1, h2, h3;
-    cell_hash_{d}d(P.hash, {X}, level, P.seed, SALT_POINT, h0, h1, h2, h3);
+    int hash_x, hash_y, hash_z, hash_w;
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT,
+                  hash_x, hash_y, hash_z, hash_w);
     float size = level_size(level);
-{lines("    p[{i}] = (float(x{i}) + 0.5 + P.randomness * (float(h{i}) * UNIT - 0.5)) * size;")}
-    return metric_value(P, {" , ".join(f"p[{i}] - q{i}" for i in range(d))}{", 0.0" * (4 - d)});
+    return metric_value_{d}d(settings, {_axes(d, lambda a: f"level0_offset(cell_{a}, query.cell_{a}, level, jitter(settings, hash_{a}), size, query.local_{a})", ",\n                        ")});
 }}
 
-// Whether cell (x, level) splits into 2^d children.
-int splits_{d}d(CellularParams P, {iparams}, int level)
+// Metric value of the distance from the query to the box of cell (cell, level).
+float box_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
 {{
-    if (level >= P.depth)
+    float size = level_size(level);
+{_axes(d, lambda a: f"    float low_{a} = level0_offset(cell_{a}, query.cell_{a}, level, 0.0, size, query.local_{a});")}
+    return metric_value_{d}d(settings, {_axes(d, lambda a: f"max(max(low_{a}, -low_{a} - size), 0.0)", ", ")});
+}}
+
+// Whether cell (cell, level) splits into 2^{d} children.
+int splits_{d}d(CellularSettings settings, {cell_params}, int level)
+{{
+    if (level >= settings.depth)
         return 0;
-    int h0, h1, h2, h3;
-    cell_hash_{d}d(P.hash, {X}, level, P.seed, SALT_SPLIT, h0, h1, h2, h3);
-    float size = level_size(level) * P.inv_scale;
-    vector centre = vector({", ".join(f"(float(x{i}) + 0.5) * size" for i in range(min(d, 3)))}{", 0.0" * (3 - min(d, 3))});
-    float density = clamp(P.density_offset + dot(P.density_gradient, centre), 0.0, 1.0);
-    return float(h0) * UNIT < P.split_probability * density;
+    int hash_x, hash_y, hash_z, hash_w;
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_SPLIT,
+                  hash_x, hash_y, hash_z, hash_w);
+    float size = level_size(level) * settings.inv_scale;
+    vector centre = vector({", ".join([f"(float(cell_{a}) + 0.5) * size" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
+    float density = clamp(settings.density_offset + dot(settings.density_gradient, centre), 0.0, 1.0);
+    return float(hash_x) * UNIT < settings.split_probability * density;
 }}
 
-// Metric value of the distance from q to the box of cell (x, level).
-float box_value_{d}d(CellularParams P, {fparams_q}, {iparams}, int level)
+// Consider the point of leaf (cell, level).
+void visit_leaf_{d}d(CellularSettings settings, Query query, {cell_params}, int level,
+                    output Nearest nearest)
 {{
-    float size = level_size(level);
-{lines("    float lo{i} = float(x{i}) * size;")}
-    return metric_value(P, {", ".join(f"max(max(lo{i} - q{i}, q{i} - lo{i} - size), 0.0)" for i in range(d))}{", 0.0" * (4 - d)});
-}}
-
-// Consider the point of leaf (x, level): insert it among the n best unless it is there.
-void candidate_{d}d(CellularParams P, {fparams_q}, {iparams}, int level, output Best B)
-{{
-    float p[4];
-    float m = point_value_{d}d(P, {q_args}, {X}, level, p);
-    if (m >= B.value[P.n - 1])
+    float value = point_value_{d}d(settings, query, {cells}, level);
+    if (value >= nth_value(settings.n, nearest))
         return;
-    if (P.depth > 0) {{  // a coarse leaf is reached through several neighbors
-        for (int j = 0; j < 4; j++)
-            if (j < P.n && B.level[j] == level && {" && ".join(f"B.cell[{4}*j + {i}] == x{i}" for i in range(d))})
-                return;
-    }}
-    int slot = P.n - 1;
-    while (slot > 0 && B.value[slot - 1] > m) {{
-        B.value[slot] = B.value[slot - 1];
-        B.level[slot] = B.level[slot - 1];
-        for (int i = 0; i < {d}; i++)
-            B.cell[4 * slot + i] = B.cell[4 * slot - 4 + i];
-        slot -= 1;
-    }}
-    B.value[slot] = m;
-    B.level[slot] = level;
-{lines("    B.cell[4 * slot + {i}] = x{i};")}
+    if (settings.depth > 0 && is_nearest_{d}d(settings.n, nearest, {cells}, level))
+        return;
+    insert_{d}d(settings.n, value, {cells}, level, nearest);
 }}
 
-// Cell (x, level) whose ancestors all split: its leaf, or its subtree depth first.
-// Children are visited in the order packed in depth_{d}d(order_at..) (order_at < 0: 0, 1, ...),
-// mapped to real cells by F + sum_k bit_k * M[k]; boxes farther than F_n are skipped.
-void visit_cell_{d}d(CellularParams P, {fparams_q}, {iparams}, int level, int order_at,
-                    int M[16], int F[4], output Best B)
+// Child j of a neighbor in visiting order, as real bits (bit a: upper half along axis a):
+// the neighbor's canonical depth order mapped by the query's symmetry, or j itself
+// (order_at < 0: Worley's order and the rings).
+int child_bits_{d}d(Query query, int order_at, int j)
 {{
-    if (!splits_{d}d(P, {X}, level)) {{
-        candidate_{d}d(P, {q_args}, {X}, level, B);
-        return;
+    if (order_at < 0)
+        return j;
+    int canonical = (child_order_{d}d(order_at + (j >> 3)) >> (4 * (j & 7))) & 15;
+    return {" | ".join(f"((((canonical >> query.rank_{a}) & 1) ^ query.flip_{a}) << {i})" for i, a in enumerate(AXES[:d]))};
+}}
+
+// Cell (cell, level) at the query's leaf level on the adaptive grid: 1 with the leaf to
+// visit (the cell, or the coarser leaf that holds it), or 0 when the cell splits, its
+// subtree then set up in the walk.
+int leaf_or_subtree_{d}d(CellularSettings settings, {_params(d, "output int", "cell_")},
+                        output int level, int order_at, output Walk walk)
+{{
+    for (int coarse = 0; coarse <= level; coarse++) {{
+{_axes(d, lambda a: f"        int ancestor_{a} = cell_{a} >> (level - coarse);")}
+        if (!splits_{d}d(settings, {_names(d, "ancestor_")}, coarse)) {{
+{_axes(d, lambda a: f"            cell_{a} = ancestor_{a};")}
+            level = coarse;
+            return 1;
+        }}
     }}
-    int next[{MAX_DEPTH + 1}];
-    int top = 0;
-    next[0] = 0;
-{lines("    int c{i} = x{i};")}
-    int lev = level;
-    while (top >= 0) {{
-        int j = next[top];
+    walk.top = 0;
+    walk.stack = 0;
+{_axes(d, lambda a: f"    walk.parent_{a} = cell_{a};")}
+    walk.parent_level = level;
+    walk.order_at = order_at;
+    return 0;
+}}
+
+// The next leaf of the subtree being searched, depth first, children in the neighbor's
+// depth order, skipping boxes no nearer than F_n. The stack holds the next child index
+// of each level in {STACK_BITS} bits. 0 when the subtree is done.
+int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest nearest,
+                          output Walk walk, {_params(d, "output int", "cell_")}, output int level)
+{{
+    while (walk.top >= 0) {{
+        int shift = {STACK_BITS} * walk.top;
+        int j = (walk.stack >> shift) & {(1 << STACK_BITS) - 1};
         if (j == {n_children}) {{  // subtree done: back to the parent
-{lines("            c{i} = c{i} >> 1;")}
-            lev -= 1;
-            top -= 1;
+{_axes(d, lambda a: f"            walk.parent_{a} = walk.parent_{a} >> 1;")}
+            walk.parent_level -= 1;
+            walk.top -= 1;
             continue;
         }}
-        next[top] = j + 1;
-        int child = j;
-        if (order_at >= 0)
-            child = (depth_{d}d(order_at + (j >> 3)) >> (4 * (j & 7))) & 15;
-{lines("        int b{i} = (child >> {i}) & 1;")}
-{transform("b", "y", "2 * c{i} + F[{i}]", "        ")}
-        if (box_value_{d}d(P, {q_args}, {_c("y", d)}, lev + 1) >= B.value[P.n - 1])
+        walk.stack += 1 << shift;
+        int bits = child_bits_{d}d(query, walk.order_at, j);
+{_axes(d, lambda a: f"        int child_{a} = 2 * walk.parent_{a} + ((bits >> {AXES.index(a)}) & 1);")}
+        int child_level = walk.parent_level + 1;
+        if (box_value_{d}d(settings, query, {_names(d, "child_")}, child_level) >= nth_value(settings.n, nearest))
             continue;
-        if (splits_{d}d(P, {_c("y", d)}, lev + 1)) {{
-            top += 1;
-            next[top] = 0;
-{lines("            c{i} = y{i};")}
-            lev += 1;
-        }} else {{
-            candidate_{d}d(P, {q_args}, {_c("y", d)}, lev + 1, B);
+        if (!splits_{d}d(settings, {_names(d, "child_")}, child_level)) {{
+{_axes(d, lambda a: f"            cell_{a} = child_{a};")}
+            level = child_level;
+            return 1;
         }}
+        walk.top += 1;
+        walk.stack &= ~({(1 << STACK_BITS) - 1} << ({STACK_BITS} * walk.top));
+{_axes(d, lambda a: f"        walk.parent_{a} = child_{a};")}
+        walk.parent_level = child_level;
     }}
+    return 0;
 }}
 
-// Neighbor (x) at the query's leaf level: a coarser leaf, a leaf, or a subtree.
-void visit_neighbor_{d}d(CellularParams P, {fparams_q}, {iparams}, int level, int order_at,
-                        int M[16], int F[4], output Best B)
+// Metric value of the gap from the query to the neighbor at offset: Worley's test, and
+// for a primary neighbor the optimal order's threshold (the paper's equation 3).
+float neighbor_gap_{d}d(CellularSettings settings, Query query, {_params(d, "int", "offset_")})
 {{
-    for (int k = 0; k < level; k++) {{
-{lines("        int y{i} = x{i} >> (level - k);")}
-        if (!splits_{d}d(P, {_c("y", d)}, k)) {{
-            candidate_{d}d(P, {q_args}, {_c("y", d)}, k, B);
-            return;
-        }}
-    }}
-    visit_cell_{d}d(P, {q_args}, {X}, level, order_at, M, F, B);
+    if (settings.metric == METRIC_CHEBYCHEV)
+        return {_nested("max", gap_terms)};
+    return {" + ".join(gap_terms)};
 }}
 
-// The n nearest points to q (level-0 cell units).
-void search_{d}d(CellularParams P, {fparams_q}, output Best B)
+// The next neighbor of the radius-2 neighborhood to visit, in the optimal order (stop
+// before a primary neighbor once F_n is within its threshold) or in Worley's order
+// (skip a neighbor once F_n is within its gap). 0 when the neighborhood is done.
+int next_neighbor_{d}d(CellularSettings settings, Query query, Nearest nearest,
+                      output Walk walk, {_params(d, "output int", "cell_")}, output int order_at)
 {{
-    // 1. the leaf that holds q
-    int level = 0;
-{lines("    int c{i} = int(floor(q{i}));")}
-    while (level < P.depth && splits_{d}d(P, {_c("c", d)}, level)) {{
-        level += 1;
-{lines("        c{i} = int(floor(q{i} * float(1 << level)));")}
-    }}
-    float size = level_size(level);
-{lines("    float u{i} = q{i} * float(1 << level) - float(c{i});")}
-    candidate_{d}d(P, {q_args}, {_c("c", d)}, level, B);
-
-    // canonical frame: axes sorted by |u - 1/2| descending; M maps canonical to real
-    float a[4];
-    int axis[4];
-    float sgn[4];
-{lines("    a[{i}] = abs(u{i} - 0.5); axis[{i}] = {i}; sgn[{i}] = u{i} < 0.5 ? -1.0 : 1.0;")}
-{sort_code}
-    int M[16];
-    int F[4];
-    int identity[16];
-    for (int k = 0; k < 16; k++) {{ M[k] = 0; identity[k] = (k % 5 == 0) ? 1 : 0; }}
-{lines("    M[4 * {i} + axis[{i}]] = int(sgn[axis[{i}]]);")}
-{lines("    F[{i}] = sgn[{i}] < 0.0 ? 1 : 0;")}
-
-    // Steps 2 and 3 run as one loop so that the visit at its end is inlined once (small
-    // code, quick to optimise and JIT). Phase 0: the radius-2 neighborhood at the leaf
-    // level, in the optimal order (stop before a primary once F_n <= its threshold) or in
-    // Worley's order (skip a cell once F_n <= the distance to its box). Phase 1, only if
-    // F_n exceeds the distance to everything outside it (the 2^d corners and ring 3):
-    // level-0 cells ring by ring, until the ring's lower bound reaches F_n.
-    if (P.traversal == TRAVERSAL_WORLEY) {{  // Worley's table holds real offsets
-        for (int i = 0; i < 16; i++) M[i] = identity[i];
-        for (int i = 0; i < 4; i++) F[i] = 0;
-    }}
-    float outside = min(1.5 - a[{d - 1}], 2.5 - a[0]) * size;
-{lines("    int z{i} = int(floor(q{i}));")}
-    float m0 = 1.0;
-{lines("    m0 = min(m0, min(q{i} - float(z{i}), 1.0 - (q{i} - float(z{i}))));")}
-    int phase = 0;
-    int pos = 0;   // phase 0: position in the order
-    int prim = 0;  // phase 0: the next primary neighbor
-    int r = 0;     // phase 1: ring, and position t in its (2r + 1)^d block
-    int t = 0;
-    int side = 1;
-    while (phase < 2) {{
-{lines("        int x{i};")}
-        int lev = 0;
-        int order_at = -1;
-        if (phase == 0) {{
-            if (pos == {T.n_neighbors}) {{
-                phase = B.value[P.n - 1] <= chebyshev_bound(P, outside) ? 2 : 1;
-                for (int i = 0; i < 16; i++) M[i] = identity[i];  // level-0 cells: real frame
-                for (int i = 0; i < 4; i++) F[i] = 0;
-                continue;
-            }}
-            int packed = P.traversal == TRAVERSAL_WORLEY ? worley_{d}d(pos) : order_{d}d(pos);
-{unpack("            ")}
-            if (P.traversal == TRAVERSAL_WORLEY) {{
-                float gap = 0.0;
-{lines("                gap = max(gap, o{i} > 0 ? float(o{i}) - u{i} : (o{i} < 0 ? u{i} - float(o{i}) - 1.0 : 0.0));")}
-                pos += 1;
-                if (B.value[P.n - 1] <= chebyshev_bound(P, gap * size))
+    int worley = settings.traversal == TRAVERSAL_WORLEY;
+    while (walk.position < NEIGHBORS_{d}D) {{
+        int entry = worley ? worley_order_{d}d(walk.position) : order_{d}d(walk.position);
+        walk.position += 1;
+{_axes(d, lambda a: f"        int offset_{a} = query.sign_{a} * (((entry >> query.shift_{a}) & OFFSET_MASK) - OFFSET_BIAS);")}
+        if (worley || (entry & PRIMARY_FLAG)) {{
+            if (nth_value(settings.n, nearest) <= neighbor_gap_{d}d(settings, query, {_names(d, "offset_")})) {{
+                if (worley)
                     continue;
-            }} else {{
-                if ((packed >> {PRIMARY_BIT}) & 1) {{
-                    float threshold = primary_base_{d}d(prim) + primary_sign_{d}d(prim) * a[primary_axis_{d}d(prim)];
-                    prim += 1;
-                    if (B.value[P.n - 1] <= chebyshev_bound(P, threshold * size)) {{
-                        pos = {T.n_neighbors};  // stop: no later neighbor can be nearer
-                        continue;
-                    }}
-                }}
-                pos += 1;
-                order_at = {words} * ((packed >> {NEIGHBOR_ID_SHIFT}) & 1023);
+                walk.position = NEIGHBORS_{d}D;  // no later neighbor can be nearer
+                return 0;
             }}
-{lines("            x{i} = c{i} + " + " + ".join(f"o{k} * M[{4 * k} + {{i}}]" for k in range(d)) + ";")}
-            lev = level;
-        }} else {{
-            if (t == {"*".join(["side"] * d)}) {{
-                r += 1;
-                if (r > P.ring_limit || B.value[P.n - 1] <= chebyshev_bound(P, float(r - 1) + m0))
-                    break;
-                side = 2 * r + 1;
-                t = 0;
-                continue;
-            }}
-{ring_decode}
-            t += 1;
-            if ({_nested("max", [f"abs(o{i})" for i in range(d)])} != r)
-                continue;
-            if (level == 0 && r <= 2 && !({" && ".join(f"abs(o{i}) == 2" for i in range(d))}))
-                continue;  // visited in phase 0 (all but the corners)
-{lines("            x{i} = z{i} + o{i};")}
-            if (box_value_{d}d(P, {q_args}, {X}, 0) >= B.value[P.n - 1])
-                continue;
         }}
-        if (P.depth == 0)  // uniform grid: every cell is a leaf (lets OSL drop the tree code)
-            candidate_{d}d(P, {q_args}, {X}, 0, B);
-        else
-            visit_neighbor_{d}d(P, {q_args}, {X}, lev, order_at, M, F, B);
+{_axes(d, lambda a: f"        cell_{a} = query.leaf_{a} + offset_{a};")}
+        order_at = worley ? -1 : {words} * ((entry >> NEIGHBOR_ID_SHIFT) & NEIGHBOR_ID_MASK);
+        return 1;
     }}
+    return 0;
 }}
 
-void cellular_{d}d(CellularParams P, {fparams_q}, output float distance, output color col,
-                  output point position, output float w, output float random)
+// The next level-0 cell of the exactness rings whose box is nearer than F_n. The rings
+// end when the ring's lower bound reaches F_n (at most settings.ring_limit). 0 when done.
+int next_ring_cell_{d}d(CellularSettings settings, Query query, Nearest nearest,
+                       output Walk walk, {_params(d, "output int", "cell_")})
 {{
-    Best B;
-    for (int j = 0; j < 4; j++) {{
-        B.value[j] = BIG;
-        B.level[j] = -1;  // no leaf: never equal to a real one
+    while (walk.ring <= settings.ring_limit) {{
+        int side = 2 * walk.ring + 1;
+        if (walk.index == {ring_block}) {{
+            walk.ring += 1;
+            walk.index = 0;
+            if (nth_value(settings.n, nearest) <= chebyshev_bound(settings, float(walk.ring - 1) + query.margin))
+                return 0;
+            continue;
+        }}
+{_axes(d, lambda a: f"        int offset_{a} = {ring_strides[a]} % side - walk.ring;")}
+        walk.index += 1;
+        if ({_nested("max", [f"abs(offset_{a})" for a in AXES[:d]])} != walk.ring)
+            continue;  // inside the ring
+        if (query.level == 0 && walk.ring <= 2 && !({_axes(d, lambda a: f"abs(offset_{a}) == 2", " && ")}))
+            continue;  // visited as a neighbor (all but the corners)
+{_axes(d, lambda a: f"        cell_{a} = query.cell_{a} + offset_{a};")}
+        if (box_value_{d}d(settings, query, {cells}, 0) < nth_value(settings.n, nearest))
+            return 1;
     }}
-    for (int j = 0; j < 16; j++)
-        B.cell[j] = 0;
-    search_{d}d(P, {q_args}, B);
-    int slot = P.feature == FEATURE_F2_F1 ? 0 : P.n - 1;
-    distance = P.feature == FEATURE_F2_F1 ? metric_distance(P, B.value[1]) - metric_distance(P, B.value[0])
-                              : metric_distance(P, B.value[P.n - 1]);
-{lines("    int x{i} = B.cell[4 * slot + {i}];")}
-    float p[4];
-    point_value_{d}d(P, {q_args}, {X}, B.level[slot], p);
-    position = point({", ".join(f"p[{i}]" if i < d else "0.0" for i in range(3))}) * P.inv_scale;
-    w = {"p[3] * P.inv_scale" if d == 4 else "0.0"};
-    int h0, h1, h2, h3;
-    cell_hash_{d}d(P.hash, {X}, B.level[slot], P.seed, SALT_COLOR, h0, h1, h2, h3);
-    col = color(float(h0) * UNIT, float(h1) * UNIT, float(h2) * UNIT);
-    cell_hash_{d}d(P.hash, {X}, B.level[slot], P.seed, SALT_RANDOM, h0, h1, h2, h3);
-    random = float(h0) * UNIT;
+    return 0;
+}}
+
+// The next cell to visit: the neighborhood, then (only if F_n exceeds the distance to
+// everything outside it) the rings. Its leaf level and child order come with it.
+int next_cell_{d}d(CellularSettings settings, Query query, Nearest nearest, output Walk walk,
+                  {_params(d, "output int", "cell_")}, output int level, output int order_at)
+{{
+    if (walk.phase == WALK_NEIGHBORHOOD) {{
+        if (next_neighbor_{d}d(settings, query, nearest, walk, {cells}, order_at)) {{
+            level = query.level;
+            return 1;
+        }}
+        walk.phase = nth_value(settings.n, nearest) > chebyshev_bound(settings, query.outside)
+            ? WALK_RINGS : WALK_DONE;
+    }}
+    if (walk.phase == WALK_RINGS) {{
+        if (next_ring_cell_{d}d(settings, query, nearest, walk, {cells})) {{
+            level = 0;
+            order_at = -1;
+            return 1;
+        }}
+        walk.phase = WALK_DONE;
+    }}
+    return 0;
+}}
+
+// The next leaf whose point the search computes: the query's own leaf, then the cells of
+// next_cell, each resolved to its leaf or searched through its subtree. 0 when done.
+int next_leaf_{d}d(CellularSettings settings, Query query, Nearest nearest, output Walk walk,
+                  {_params(d, "output int", "cell_")}, output int level)
+{{
+    if (walk.phase == WALK_OWN_LEAF) {{
+        walk.phase = WALK_NEIGHBORHOOD;
+{_axes(d, lambda a: f"        cell_{a} = query.leaf_{a};")}
+        level = query.level;
+        return 1;
+    }}
+    while (1) {{
+        if (next_subtree_leaf_{d}d(settings, query, nearest, walk, {cells}, level))
+            return 1;
+        int order_at;
+        if (!next_cell_{d}d(settings, query, nearest, walk, {cells}, level, order_at))
+            return 0;
+        if (settings.depth == 0)  // uniform grid: every cell is a leaf (OSL drops the rest)
+            return 1;
+        if (leaf_or_subtree_{d}d(settings, {cells}, level, order_at, walk))
+            return 1;
+    }}
+    return 0;
+}}
+
+// Locate the query's leaf and prepare its symmetry and gap terms.
+Query prepare_query_{d}d(CellularSettings settings, {_params(d, "float", "coord_")})
+{{
+    Query query;
+{_axes(d, lambda a: f"    query.cell_{a} = int(floor(coord_{a}));")}
+{_axes(d, lambda a: f"    query.local_{a} = coord_{a} - float(query.cell_{a});")}
+{_axes(d, lambda a: f"    query.leaf_{a} = query.cell_{a};")}
+    int level = 0;
+    while (level < settings.depth && splits_{d}d(settings, {leaf_cells}, level)) {{
+        level += 1;
+{_axes(d, lambda a: f"        query.leaf_{a} = int(floor(coord_{a} * float(1 << level)));")}
+    }}
+    query.level = level;
+    float size = level_size(level);
+{_axes(d, lambda a: f"    float leaf_local_{a} = coord_{a} * float(1 << level) - float(query.leaf_{a});")}
+    // canonical frame: axes by |u - 1/2| descending, ties lower axis first
+{_axes(d, lambda a: f"    float half_{a} = abs(leaf_local_{a} - 0.5);")}
+{_axes(d, lambda a: f"    query.rank_{a} = " + " + ".join([f"(half_{b} >= half_{a})" for b in AXES[:AXES.index(a)]] + [f"(half_{b} > half_{a})" for b in AXES[AXES.index(a) + 1:d]]) + ";")}
+{_axes(d, lambda a: f"    query.flip_{a} = leaf_local_{a} < 0.5;")}
+    if (settings.traversal == TRAVERSAL_WORLEY) {{  // Worley's table holds real offsets
+{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS * AXES.index(a)};")}
+{_axes(d, lambda a: f"        query.sign_{a} = 1;")}
+    }} else {{
+{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS} * query.rank_{a};")}
+{_axes(d, lambda a: f"        query.sign_{a} = query.flip_{a} ? -1 : 1;")}
+    }}
+{_axes(d, lambda a: f"    query.gap_minus2_{a} = axis_value(settings, (1.0 + leaf_local_{a}) * size);")}
+{_axes(d, lambda a: f"    query.gap_minus1_{a} = axis_value(settings, leaf_local_{a} * size);")}
+{_axes(d, lambda a: f"    query.gap_plus1_{a} = axis_value(settings, (1.0 - leaf_local_{a}) * size);")}
+{_axes(d, lambda a: f"    query.gap_plus2_{a} = axis_value(settings, (2.0 - leaf_local_{a}) * size);")}
+    query.outside = min(1.5 - {_nested("min", [f"half_{a}" for a in AXES[:d]])}, 2.5 - {_nested("max", [f"half_{a}" for a in AXES[:d]])}) * size;
+    query.margin = {_nested("min", [f"min(query.local_{a}, 1.0 - query.local_{a})" for a in AXES[:d]])};
+    return query;
+}}
+
+// The n nearest points to the query.
+void search_{d}d(CellularSettings settings, Query query, output Nearest nearest)
+{{
+    Walk walk = {{ WALK_OWN_LEAF, 0, 0, 0, -1, 0, {", ".join(["0"] * 4)}, 0, -1 }};
+    int {cells}, level;
+    // one visit site: OSL inlines it once (small code, quick to optimise and JIT)
+    while (next_leaf_{d}d(settings, query, nearest, walk, {cells}, level))
+        visit_leaf_{d}d(settings, query, {cells}, level, nearest);
+}}
+
+void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
+                  output float distance, output color cell_color, output point position,
+                  output float w, output float random)
+{{
+    Query query = prepare_query_{d}d(settings, {_names(d, "coord_")});
+    Nearest nearest = {{ BIG, BIG, BIG, BIG, -1, -1, -1, -1,
+                        0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 }};
+    search_{d}d(settings, query, nearest);
+    int n = settings.n;
+    if (settings.feature == FEATURE_F2_F1) {{
+        distance = metric_distance(settings, nearest.value_1) - metric_distance(settings, nearest.value_0);
+        n = 1;
+    }} else {{
+        distance = metric_distance(settings, nth_value(n, nearest));
+    }}
+    // the reported leaf: slot n - 1
+{_axes(d, lambda a: f"    int cell_{a} = n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3));")}
+    int level = n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3));
+    int hash_x, hash_y, hash_z, hash_w;
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
+    float size = level_size(level) * settings.inv_scale;
+{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter(settings, hash_{a})) * size;")}
+    position = point({", ".join([f"point_{a}" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
+    w = {"point_w" if d == 4 else "0.0"};
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, hash_x, hash_y, hash_z, hash_w);
+    cell_color = color(float(hash_x) * UNIT, float(hash_y) * UNIT, float(hash_z) * UNIT);
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
+    random = float(hash_x) * UNIT;
 }}
 """
 
@@ -437,13 +591,13 @@ void cellular_{d}d(CellularParams P, {fparams_q}, output float distance, output 
 # --------------------------------------------------------------------------------------
 # shared parts and the shader
 
-SHARED_FUNCTIONS = f"""\
+SHARED_FUNCTIONS = """\
 // Settings after sanitising, shared by every function (like Cycles' VoronoiParams).
-struct CellularParams {{
+struct CellularSettings {
     int n;                 // how many nearest points are searched (F_n)
     int feature;           // FEATURE_* code
     int metric;            // METRIC_* code
-    float p;               // Minkowski exponent
+    float exponent;        // Minkowski exponent
     int hash;              // HASH_* code
     int traversal;         // TRAVERSAL_* code
     int depth;             // adaptive grid levels below level 0 (0: uniform grid)
@@ -454,48 +608,57 @@ struct CellularParams {{
     float inv_scale;
     int seed;
     int ring_limit;        // bound of the exactness search, in level-0 rings
-}};
+};
 
-// The n best points so far: metric values ascending, and their leaves.
-struct Best {{
-    float value[4];
-    int cell[16];          // 4 ints per slot
-    int level[4];
-}};
+float level_size(int level) { return 1.0 / float(1 << level); }
 
-float level_size(int level) {{ return 1.0 / float(1 << level); }}
+// Offset along one axis from the query to (cell + fraction) * size, where cell is at
+// `level` and the query at `local` in its level-0 cell: the integer part first, so it
+// stays exact however far from the origin.
+float level0_offset(int cell, int level0_cell, int level, float fraction, float size,
+                    float local)
+{
+    return (float(cell - (level0_cell << level)) + fraction) * size - local;
+}
 
-// Distances are compared as "metric values": squared for Euclidean, sum |x|^p for Minkowski.
-float metric_value(CellularParams P, float x0, float x1, float x2, float x3)
-{{
-    if (P.metric == METRIC_MANHATTAN)
-        return abs(x0) + abs(x1) + abs(x2) + abs(x3);
-    if (P.metric == METRIC_CHEBYCHEV)
-        return max(max(abs(x0), abs(x1)), max(abs(x2), abs(x3)));
-    if (P.metric == METRIC_MINKOWSKI)
-        return pow(abs(x0), P.p) + pow(abs(x1), P.p) + pow(abs(x2), P.p) + pow(abs(x3), P.p);
-    return x0 * x0 + x1 * x1 + x2 * x2 + x3 * x3;
-}}
+// Position of a feature point in its cell, [0, 1), from a hash int in [0, 2^24).
+float jitter(CellularSettings settings, int hash)
+{
+    return 0.5 + settings.randomness * (float(hash) * UNIT - 0.5);
+}
 
-float metric_distance(CellularParams P, float value)
-{{
-    if (P.metric == METRIC_EUCLIDEAN)
+float metric_distance(CellularSettings settings, float value)
+{
+    if (settings.metric == METRIC_EUCLIDEAN)
         return sqrt(value);
-    if (P.metric == METRIC_MINKOWSKI)
-        return pow(value, 1.0 / P.p);
+    if (settings.metric == METRIC_MINKOWSKI)
+        return pow(value, 1.0 / settings.exponent);
     return value;
-}}
+}
 
 // Metric value below which no point at Chebyshev distance >= t can be (any L_p >= L_inf).
-float chebyshev_bound(CellularParams P, float t)
-{{
-    float c = max(t, 0.0);
-    if (P.metric == METRIC_EUCLIDEAN)
-        return c * c;
-    if (P.metric == METRIC_MINKOWSKI)
-        return pow(c, P.p);
-    return c;
-}}
+float chebyshev_bound(CellularSettings settings, float t)
+{
+    float clamped = max(t, 0.0);
+    if (settings.metric == METRIC_EUCLIDEAN)
+        return clamped * clamped;
+    if (settings.metric == METRIC_MINKOWSKI)
+        return pow(clamped, settings.exponent);
+    return clamped;
+}
+
+// One axis' term of a metric value (the Chebyshev "sum" is a max; see its callers).
+float axis_value(CellularSettings settings, float gap)
+{
+    return chebyshev_bound(settings, gap);
+}
+
+// The gap term of a neighbor offset along one axis, from the query's four.
+float gap_term(int offset, float minus2, float minus1, float plus1, float plus2)
+{
+    return offset == 1 ? plus1 : (offset == -1 ? minus1
+        : (offset == 2 ? plus2 : (offset == -2 ? minus2 : 0.0)));
+}
 """
 
 
@@ -553,6 +716,29 @@ def _code_constants() -> str:
     return "".join(lines) + "\n"
 
 
+def _constants() -> str:
+    defines = [
+        ("UNIT", "(1.0 / 16777216.0)", "hash ints are in [0, 2^24): exact floats in [0, 1)"),
+        ("SALT_POINT", hashes.SALT_POINT, "what a cell's hash is for"),
+        ("SALT_SPLIT", hashes.SALT_SPLIT, ""),
+        ("SALT_COLOR", hashes.SALT_COLOR, ""),
+        ("SALT_RANDOM", hashes.SALT_RANDOM, ""),
+        ("BIG", "1e30", "no point yet"),
+        ("OFFSET_MASK", (1 << OFFSET_BITS) - 1, "an order entry: offset + 2 per axis in 3 bits"),
+        ("OFFSET_BIAS", 2, ""),
+        ("NEIGHBOR_ID_SHIFT", NEIGHBOR_ID_SHIFT, "and the neighbor id above them"),
+        ("NEIGHBOR_ID_MASK", 1023, ""),
+        ("PRIMARY_FLAG", 1 << PRIMARY_BIT, "set on primary neighbors (stop test)"),
+        ("WALK_OWN_LEAF", 0, "phases of the search"),
+        ("WALK_NEIGHBORHOOD", 1, ""),
+        ("WALK_RINGS", 2, ""),
+        ("WALK_DONE", 3, ""),
+    ] + [(f"NEIGHBORS_{d}D", tables(d).n_neighbors, "size of the radius-2 neighborhood" if d == 2 else "")
+         for d in DIMENSIONS]
+    return "".join(f"#define {name} {value}" + (f"  // {why}" if why else "") + "\n"
+                   for name, value, why in defines) + "\n"
+
+
 def _shader() -> str:
     v = {value.parameter: value for value in vocab.VALUE_INPUTS}
     m = vocab.MENU_BY_PARAMETER
@@ -568,44 +754,45 @@ shader {SHADER_NAME}(
 {outputs}
 {{
     // Settings outside their range: the rules of addon/vocabulary.py.
-    CellularParams S;
-    S.feature = {_menu_code(m["Feature"])};
-    S.n = S.feature == FEATURE_F2_F1 ? 2 : S.feature + 1;
-    S.metric = {_menu_code(m["Metric"])};
-    S.p = {_value_code(v["Exponent"])};
-    S.hash = {_menu_code(m["Hash"])};
-    S.traversal = {_menu_code(m["Traversal"])};
+    CellularSettings settings;
+    settings.feature = {_menu_code(m["Feature"])};
+    settings.n = settings.feature == FEATURE_F2_F1 ? 2 : settings.feature + 1;
+    settings.metric = {_menu_code(m["Metric"])};
+    settings.exponent = {_value_code(v["Exponent"])};
+    settings.hash = {_menu_code(m["Hash"])};
+    settings.traversal = {_menu_code(m["Traversal"])};
     int grid = {_menu_code(m["Grid"])};
-    S.depth = grid == GRID_ADAPTIVE ? {_value_code(v["MaxDepth"])} : 0;
-    S.split_probability = {_value_code(v["SplitProbability"])};
-    S.density_gradient = DensityGradient;
+    settings.depth = grid == GRID_ADAPTIVE ? {_value_code(v["MaxDepth"])} : 0;
+    settings.split_probability = {_value_code(v["SplitProbability"])};
+    settings.density_gradient = DensityGradient;
     for (int i = 0; i < 3; i++)
-        if (!isfinite(S.density_gradient[i]))
-            S.density_gradient[i] = {_literal("float", gradient.if_not_finite)};
-    S.density_offset = {_value_code(v["DensityOffset"])};
-    S.randomness = {_value_code(v["Randomness"])};
+        if (!isfinite(settings.density_gradient[i]))
+            settings.density_gradient[i] = {_literal("float", gradient.if_not_finite)};
+    settings.density_offset = {_value_code(v["DensityOffset"])};
+    settings.randomness = {_value_code(v["Randomness"])};
     float scale = {_value_code(v["Scale"])};
-    S.inv_scale = scale != 0.0 ? 1.0 / scale : 0.0;
-    S.seed = Seed;
+    settings.inv_scale = scale != 0.0 ? 1.0 / scale : 0.0;
+    settings.seed = Seed;
     int dims = {_menu_code(m["Dimensions"])};
-    float bound_exponent = S.metric == METRIC_EUCLIDEAN ? 2.0
-        : (S.metric == METRIC_MANHATTAN ? 1.0 : (S.metric == METRIC_CHEBYCHEV ? 1e30 : S.p));
-    S.ring_limit = int(floor(2.0 * pow(float(dims), 1.0 / bound_exponent))) + 2;
+    float bound_exponent = settings.metric == METRIC_EUCLIDEAN ? 2.0
+        : (settings.metric == METRIC_MANHATTAN ? 1.0
+           : (settings.metric == METRIC_CHEBYCHEV ? 1e30 : settings.exponent));
+    settings.ring_limit = int(floor(2.0 * pow(float(dims), 1.0 / bound_exponent))) + 2;
 
     point coords = Vector;
     if (!isconnected(Vector))
         getattribute("geom:generated", coords);
-    float q[4];
+    float query[4];
     for (int i = 0; i < 4; i++) {{
-        q[i] = (i < 3 ? coords[i] : W) * scale;
-        q[i] = isfinite(q[i]) ? clamp(q[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
+        query[i] = (i < 3 ? coords[i] : W) * scale;
+        query[i] = isfinite(query[i]) ? clamp(query[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
     }}
     if (dims == DIMENSIONS_2D)
-        cellular_2d(S, q[0], q[1], Distance, Color, Position, OutW, Random);
+        cellular_2d(settings, query[0], query[1], Distance, Color, Position, OutW, Random);
     else if (dims == DIMENSIONS_4D)
-        cellular_4d(S, q[0], q[1], q[2], q[3], Distance, Color, Position, OutW, Random);
+        cellular_4d(settings, query[0], query[1], query[2], query[3], Distance, Color, Position, OutW, Random);
     else
-        cellular_3d(S, q[0], q[1], q[2], Distance, Color, Position, OutW, Random);
+        cellular_3d(settings, query[0], query[1], query[2], Distance, Color, Position, OutW, Random);
 }}
 """
 
@@ -625,24 +812,20 @@ def header(source_files) -> str:
 
 def generate() -> dict[str, str]:
     """File name -> text of every file in osl/."""
-    hash_defs = []
-    for hdef in (hashes.PCG3D, hashes.PCG4D, hashes.MCG2D, hashes.MCG3D, hashes.MCG4D):
-        hash_defs.append(_hash_function(hdef))
+    hash_defs = [_hash_function(hdef) for hdef in
+                 (hashes.PCG3D, hashes.PCG4D, hashes.MCG2D, hashes.MCG3D, hashes.MCG4D)]
     parts = [
         header(["addon/vocabulary.py", "generator/tables.py", "generator/hashes.py",
                 "generator/emit_osl.py"]),
         '\n#include "stdosl.h"\n\n',
-        "#define UNIT (1.0 / 16777216.0)  // hash ints are in [0, 2^24): exact floats in [0, 1)\n",
-        "".join(f"#define {name} {value}\n" for name, value in (
-            ("SALT_POINT", hashes.SALT_POINT), ("SALT_SPLIT", hashes.SALT_SPLIT),
-            ("SALT_COLOR", hashes.SALT_COLOR), ("SALT_RANDOM", hashes.SALT_RANDOM))),
-        "#define BIG 1e30\n\n",
+        _constants(),
         _code_constants(),
         "// ---- hashes (generator/hashes.py) ------------------------------------------------\n\n",
         hashes.HELPERS_OSL, "\n",
         "\n".join(hash_defs), "\n",
         "\n".join(_cell_hash(d) for d in DIMENSIONS), "\n",
         SHARED_FUNCTIONS,
+        _query_struct(),
     ]
     for d in DIMENSIONS:
         parts.append(f"\n// ---- {d}D tables (generator/tables.py) ----------------------------------------\n\n")

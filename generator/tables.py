@@ -51,7 +51,7 @@ class Tables:
     n_primaries: int               # ids below this are primary
     permutations: tuple            # region permutation list, index = region id // 2^d
     optimal_orders: np.ndarray     # (2^d d!, N) neighbor ids, by region id
-    worley_order: np.ndarray       # (N,) neighbor ids: faces, edges, corners, outer shell
+    worley_order: np.ndarray       # (N,) neighbor ids in Worley's order (see _worley_key)
     depth_orders: np.ndarray       # (N, 2^d) child indices nearest first, canonical region
     region_centres: np.ndarray     # (R, d) local coordinates u of each region's centroid
 
@@ -143,11 +143,12 @@ def _sort_key(centre, offset, is_secondary, neighbor_id):
     return (round(box_chebyshev(centre, offset), 12), is_secondary, neighbor_id)
 
 
-def _worley_key(offset, neighbor_id):
-    # Worley's fixed shells: the 3^d block (faces, then edges, then corners: by number of
-    # non-zero coordinates), then the outer shell in the same way.
+def _worley_key(offset):
+    # Worley's fixed shells: the 3^d - 1 ring-1 cells (faces, then edges, then corners: by
+    # number of non-zero coordinates), then the ring-2 cells of the neighborhood grouped
+    # the same way, then by sum of |offset|; lexicographic within a group.
     ring = max(abs(c) for c in offset)
-    return (ring, sum(1 for c in offset if c), neighbor_id)
+    return (ring, sum(1 for c in offset if c), sum(abs(c) for c in offset), tuple(offset))
 
 
 @lru_cache(maxsize=None)
@@ -180,7 +181,7 @@ def tables(d: int) -> Tables:
         orders[r] = id_of_code[_base5(real)]
         centres[r] = 0.5 + real_centre
 
-    worley = sorted(range(len(neighbors)), key=lambda i: _worley_key(neighbors[i], i))
+    worley = sorted(range(len(neighbors)), key=lambda i: _worley_key(neighbors[i]))
 
     depth = np.empty((len(neighbors), 1 << d), dtype=np.int64)
     for i, o in enumerate(neighbors):
