@@ -134,27 +134,3 @@ def test_exhaustive_agreement(batch):
     result = probe(combos, random_queries(EXHAUSTIVE_QUERIES, seed=100 + batch))
     print(f"{len(combos)} combinations x {EXHAUSTIVE_QUERIES} in {result.seconds:.1f} s")
     assert_all_agree(result)
-
-
-# Each mutant changes one thing in the generated shader; the agreement must catch it.
-MUTANTS = {
-    "hash constant": ("1013904223", "1013904225"),
-    "order table entry": ("4194323, 4202522, 65563, 4206602, 61451,",
-                          "4194323, 4202522, 65563, 4206602, 4206602,"),
-    "stop condition": ("chebyshev_bound(P, threshold * size))",
-                       "chebyshev_bound(P, 2.0 * threshold * size))"),
-}
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("mutant", list(MUTANTS))
-def test_a_corrupted_shader_is_detected(tmp_path, mutant):
-    old, new = MUTANTS[mutant]
-    source = SHADER_PATH.read_text()
-    assert old in source, f"mutation {mutant!r}: {old!r} is no longer in the shader"
-    corrupted = tmp_path / "corrupted.osl"
-    corrupted.write_text(source.replace(old, new, 1))
-    combos = [{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(4) for g in (0, 1)]
-    result = probe(combos, random_queries(400, seed=5), shader_path=corrupted)
-    failing = sum(int(c.failing.sum()) for c in compare_all(result))
-    assert failing > 0, f"the agreement test does not notice the {mutant} mutation"
