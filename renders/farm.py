@@ -156,7 +156,7 @@ class ProgressLine:
 
     def __init__(self, out: Path, stem: str, frames: list[int]):
         self.out, self.stem, self.frames = out, stem, frames
-        self.start = time.monotonic()
+        self.start, self.started_at = time.monotonic(), time.time()
         self.failed: list[int] = []
         self.done, self.last_done = 0, self.start   # frames done, and when the last one was
 
@@ -164,7 +164,11 @@ class ProgressLine:
         # `states` was read before the files: a frame gone from it has finished writing.
         missing = set(missing_frames(self.out, self.stem, self.frames))
         done = len(self.frames) - len(missing)
-        self.failed = sorted(missing - set(states))
+        gone = missing - set(states)
+        if states:  # a scheduler may list a task late: failed only once it has started
+            started = {r["frame"] for r in frame_records(self.out, self.stem, self.started_at)}
+            gone &= started
+        self.failed = sorted(gone)
         running = sum(1 for s in states.values() if s == RUNNING)
         queued = sum(1 for s in states.values() if s == QUEUED)
         now = time.monotonic()

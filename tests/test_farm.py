@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from renders import farm, farm_engines, farm_frames
-from renders.farm_task import state_folder
+from renders.farm_task import record_path, state_folder
 
 SMALL = ["--resolution", "64x48", "--samples", "1", "--poll", "0.5"]
 
@@ -221,10 +221,14 @@ def test_progress_counts_frames_and_estimates_the_time_left(tmp_path, capsys, mo
            "unknown until a frame is done" in capsys.readouterr().out
     for frame in (1, 2):
         farm_frames.frame_path(tmp_path, "f", frame).write_bytes(png_bytes())
-    # frame 3 left the queue without a frame: failed; 2 done in 30 s: 15 s a frame
-    progress.update({4: farm_engines.RUNNING, 5: farm_engines.QUEUED})
-    assert "2/5 frames done, 1 failed, 1 running, 1 queued; 30 s elapsed, time left about " \
+    record = record_path(tmp_path, "f", 3, "a1")  # frame 3 started, then died
+    record.parent.mkdir(parents=True)
+    record.write_text(json.dumps({"frame": 3, "outcome": "running"}))
+    # Frame 5 is missing from this answer but never started: listed late, not failed.
+    # 2 frames done in 30 s: 15 s a frame, 2 frames pending.
+    progress.update({4: farm_engines.RUNNING})
+    assert "2/5 frames done, 1 failed, 1 running, 0 queued; 30 s elapsed, time left about " \
            "30 s" in capsys.readouterr().out
     progress.update({4: farm_engines.RUNNING, 5: farm_engines.QUEUED})
-    assert "40 s elapsed, time left about 20 s" in capsys.readouterr().out
+    assert "1 running, 1 queued; 40 s elapsed, time left about 20 s" in capsys.readouterr().out
     assert progress.failed == [3]
