@@ -21,9 +21,9 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(REPO), str(REPO / "tests")]
+sys.path.insert(0, str(REPO))
 
-from bpy_runner import BpyScriptError, run_bpy  # noqa: E402
+from renders.bpy_process import BpyScriptError, run_bpy  # noqa: E402
 from renders.bench import configs as C  # noqa: E402
 from renders.bench import report  # noqa: E402
 

@@ -11,8 +11,6 @@ before Blender is touched; bad input prints an error and exits non-zero.
 from __future__ import annotations
 
 import argparse
-import glob
-import os
 import re
 import sys
 import threading
@@ -115,13 +113,8 @@ def writable_folder(path: Path) -> Path:
 def import_bpy():
     """Import bpy; as a pip module it first needs its bundled site-packages on sys.path
     (oslquery for Script nodes, and the OpenImageIO that bpy was built with)."""
-    if "bpy" not in sys.modules:
-        for entry in list(sys.path):
-            bundled = glob.glob(os.path.join(entry, "bpy", "[0-9]*.[0-9]*", "python", "lib",
-                                             "python3*", "site-packages"))
-            if bundled:
-                sys.path.insert(0, bundled[0])
-                break
+    from addon import bpy_env
+    bpy_env.add_bundled_site_packages()
     import bpy
     return bpy
 

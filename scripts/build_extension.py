@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import glob
-import importlib.util
 import subprocess
 import sys
 import tomllib
@@ -21,14 +20,15 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 MANIFEST = REPO / "blender_manifest.toml"
+sys.path.insert(0, str(REPO))
+from addon import bpy_env  # noqa: E402  (bpy-free)
 
 
 def find_blender_ext() -> Path:
     """blender_ext.py inside the installed bpy, found without importing bpy (slow, ~1 s)."""
-    spec = importlib.util.find_spec("bpy")
-    if spec is None or not spec.submodule_search_locations:
+    bpy_dir = bpy_env.bpy_package_dir()
+    if bpy_dir is None:
         sys.exit(f"error: bpy is not installed for {sys.executable}; run 'make venv' first")
-    bpy_dir = list(spec.submodule_search_locations)[0]
     found = sorted(glob.glob(f"{bpy_dir}/[0-9]*.[0-9]*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
     if not found:
         sys.exit(f"error: no blender_ext.py inside {bpy_dir}")

@@ -19,8 +19,8 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO / "tests"))
-from bpy_runner import run_bpy  # noqa: E402
+sys.path.insert(0, str(REPO))
+from renders.bpy_process import run_bpy  # noqa: E402
 
 COMPILE = r'''
 import _cycles, tempfile, time, os
@@ -35,22 +35,10 @@ report({{"ok": ok, "times": times}})
 
 FIRST_RENDER = r'''
 import time
-bpy.ops.wm.read_factory_settings(use_empty=True)
-scene = bpy.context.scene
-scene.render.engine = "CYCLES"
-scene.cycles.device = "CPU"
-scene.cycles.shading_system = True
-scene.cycles.samples = 1
-scene.render.resolution_x = scene.render.resolution_y = 16
-scene.render.use_persistent_data = True
-bpy.ops.mesh.primitive_plane_add()
-plane = bpy.context.object
-camera = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
-camera.data.type = "ORTHO"
-camera.data.ortho_scale = 2.0
-camera.location = (0, 0, 5)
-scene.collection.objects.link(camera)
-scene.camera = camera
+from renders import cycles_scene
+scene = cycles_scene.configure(cycles_scene.empty_file(), 16, persistent_data=True)
+cycles_scene.ortho_camera(scene)
+plane = cycles_scene.plane(scene)
 material = bpy.data.materials.new("m")
 if not material.node_tree:
     material.use_nodes = True
