@@ -17,7 +17,7 @@ import atexit
 
 from .vocabulary import MENU_SETTINGS  # noqa: F401
 
-# The public API lives in node_group, which needs bpy. It is imported on first use, so
+# The public API lives in addon/api.py, which needs bpy. It is imported on first use, so
 # that bpy-free modules of this package (the settings vocabulary) import without bpy.
 _API = ("ShaderCompileError", "get_settings", "is_cellular_node", "new_node", "set_settings")
 __all__ = [*_API, "MENU_SETTINGS", "register", "unregister", "is_registered"]
@@ -25,8 +25,8 @@ __all__ = [*_API, "MENU_SETTINGS", "register", "unregister", "is_registered"]
 
 def __getattr__(name):
     if name in _API:
-        from . import node_group
-        return getattr(node_group, name)
+        from . import api
+        return getattr(api, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

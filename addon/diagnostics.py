@@ -9,7 +9,9 @@ from __future__ import annotations
 import bpy
 
 from . import shader_source
-from .node_group import ERROR_KEY, TEXT_HASH_KEY, _find, script_node, tree_version
+from .osl_compiler import pragma_once_problem
+from .recognise import (ERROR_KEY, TEXT_HASH_KEY, find_socket, iter_cellular_nodes, newer_version_problem,
+                        script_node, tree_version)
 
 # Cycles GPU back ends that run OSL (the others silently skip Script nodes).
 OSL_GPU_BACKENDS = {"OPTIX"}
@@ -58,18 +60,15 @@ def tree_problems(tree) -> list[tuple[str, str]]:
     problems = []
     installed = shader_source.addon_version()
     made_by = tree_version(tree)
-    if made_by > installed:
-        problems.append(("WARNING", f"Made by Cellular Noise {shader_source.version_string(made_by)}, newer than "
-                                    f"the installed {shader_source.version_string(installed)}: left unchanged; "
-                                    "update the extension to edit it"))
+    if newer := newer_version_problem(tree):
+        problems.append(("WARNING", f"This group was {newer}: it is left unchanged; update the extension to edit it"))
     script = script_node(tree)
     text = script.script if script is not None else None
     if text is None:
         problems.append(("ERROR", "The embedded shader text is missing: click Restore Shader"))
         return problems
-    if shader_source.PRAGMA_ONCE.search(text.as_string()):
-        problems.append(("ERROR", f"'{text.name}' contains '#pragma once': remove it, or Blender crashes "
-                                  "when the Script node compiles it"))
+    if pragma := pragma_once_problem(text.name, text.as_string()):
+        problems.append(("ERROR", pragma))
     elif tree.get(ERROR_KEY):
         problems.append(("ERROR", f"Shader failed to compile: {tree[ERROR_KEY]}"))
     if shader_source.text_hash(text.as_string()) != tree.get(TEXT_HASH_KEY):
@@ -96,7 +95,7 @@ def node_problems(node) -> list[tuple[str, str]]:
                 problems.append(("WARNING", f"Input '{socket.name}' is linked from a {source.type.title()} "
                                             f"socket ('{link.from_node.name}'), which cannot drive it: "
                                             "Blender ignores that link"))
-    scale = _find(node.inputs, "Scale")
+    scale = find_socket(node.inputs, "Scale")
     if scale is not None and not scale.is_linked and scale.default_value == 0.0:
         problems.append(("WARNING", "Scale is 0: all points fall in one cell, so the pattern is flat"))
     return problems
@@ -104,7 +103,6 @@ def node_problems(node) -> list[tuple[str, str]]:
 
 def scene_uses_cellular_noise(scene) -> bool:
     """Whether any material of the scene's objects, or its world, holds the node."""
-    from .node_group import iter_cellular_nodes
     trees = set()
     if scene.world is not None and scene.world.node_tree is not None:
         trees.add(scene.world.node_tree)

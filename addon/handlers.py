@@ -7,7 +7,8 @@ import sys
 import bpy
 from bpy.app.handlers import persistent
 
-from . import diagnostics, node_group, shader_source
+from . import diagnostics, group_builder, recognise, shader_source
+from .node_settings import sync_visibility
 
 LOG_PREFIX = "Cellular Noise:"
 
@@ -24,24 +25,23 @@ def upgrade_file() -> list[str]:
     """
     done = []
     installed = shader_source.addon_version()
-    for tree in [t for t in bpy.data.node_groups if node_group.is_cellular_tree(t)]:
-        made_by = node_group.tree_version(tree)
-        script = node_group.script_node(tree)
-        if made_by > installed:
-            done.append(f"'{tree.name}' was made by the newer Cellular Noise "
-                        f"{shader_source.version_string(made_by)}; left unchanged")
+    for tree in [t for t in bpy.data.node_groups if recognise.is_cellular_tree(t)]:
+        if newer := recognise.newer_version_problem(tree):
+            done.append(f"'{tree.name}' was {newer}; left unchanged")
             continue
-        coordinates = tree.nodes.get(node_group.COORDINATES_NODE_NAME)
+        made_by = recognise.tree_version(tree)
+        script = recognise.script_node(tree)
+        coordinates = recognise.coordinates_node(tree)
         texts_present = script is not None and script.script is not None \
             and coordinates is not None and coordinates.script is not None
         if made_by == installed and texts_present:
             continue
         why = "shader text was missing" if made_by == installed else \
             f"upgraded from {shader_source.version_string(made_by)}"
-        ok, message = node_group.refresh_tree(tree)
+        ok, message = group_builder.refresh_tree(tree)
         done.append(f"'{tree.name}': {why}" + ("" if ok else f"; the shader failed to compile: {message}"))
-    for node in node_group.iter_cellular_nodes():
-        node_group.sync_visibility(node)
+    for node in recognise.iter_cellular_nodes():
+        sync_visibility(node)
     return done
 
 
@@ -70,8 +70,8 @@ def on_depsgraph_update_post(_scene, depsgraph):
         tree = getattr(datablock, "node_tree", None) if not isinstance(datablock, bpy.types.NodeTree) else datablock
         if isinstance(tree, bpy.types.ShaderNodeTree):
             trees.add(tree.original if hasattr(tree, "original") else tree)
-    for node in node_group.iter_cellular_nodes(trees):
-        node_group.sync_visibility(node)
+    for node in recognise.iter_cellular_nodes(trees):
+        sync_visibility(node)
 
 
 HANDLERS = (

@@ -17,7 +17,6 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 MANIFEST_PATH = PACKAGE_ROOT / "blender_manifest.toml"
 # CELLULAR_NOISE_OSL points at another shader file: for shader development and tests.
 SHADER_ENV = "CELLULAR_NOISE_OSL"
-PRAGMA_ONCE = re.compile(r"^\s*#\s*pragma\s+once\b", re.MULTILINE)
 
 
 def shader_path() -> Path:

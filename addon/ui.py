@@ -5,7 +5,7 @@ from __future__ import annotations
 import bpy
 from bpy.props import EnumProperty
 
-from . import diagnostics, node_group
+from . import api, diagnostics, group_builder, node_settings, recognise
 from .vocabulary import MENU_SETTINGS
 
 ICONS = {"ERROR": "ERROR", "WARNING": "ERROR", "INFO": "INFO"}
@@ -21,11 +21,11 @@ def _edit_tree(context):
 def _active_cellular_node(context):
     tree = _edit_tree(context)
     node = tree.nodes.active if tree is not None else None
-    return node if node_group.is_cellular_node(node) else None
+    return node if recognise.is_cellular_node(node) else None
 
 
 def _tree_uses_node(tree) -> bool:
-    return tree is not None and any(True for _ in node_group.iter_cellular_nodes([tree]))
+    return tree is not None and any(True for _ in recognise.iter_cellular_nodes([tree]))
 
 
 class CELLULAR_NOISE_OT_add_node(bpy.types.Operator):
@@ -43,8 +43,8 @@ class CELLULAR_NOISE_OT_add_node(bpy.types.Operator):
         for node in tree.nodes:
             node.select = False
         try:
-            node = node_group.new_node(tree)
-        except node_group.ShaderCompileError as error:
+            node = api.new_node(tree)
+        except api.ShaderCompileError as error:
             self.report({"ERROR"}, error.message)
             node = error.node
         except (FileNotFoundError, ValueError) as error:
@@ -95,7 +95,7 @@ class _ShaderRebuildOperator:
     def target_tree(self, context):
         if self.group:
             tree = bpy.data.node_groups.get(self.group)
-            if not node_group.is_cellular_tree(tree):
+            if not recognise.is_cellular_tree(tree):
                 self.report({"ERROR"}, f"'{self.group}' is not a Cellular Noise node group")
                 return None
             return tree
@@ -113,7 +113,7 @@ class _ShaderRebuildOperator:
             return {"CANCELLED"}
         try:
             ok, message = self.rebuild(tree)
-        except (FileNotFoundError, node_group.ShaderCompileError) as error:
+        except (FileNotFoundError, api.ShaderCompileError) as error:
             ok, message = False, str(error)
         if ok:
             self.report({"INFO"}, self.done_message)
@@ -129,12 +129,12 @@ class CELLULAR_NOISE_OT_restore_shader(_ShaderRebuildOperator, bpy.types.Operato
     done_message = "Cellular Noise shader restored"
 
     def refusal(self, tree):
-        if node_group.tree_version(tree) > node_group.shader_source.addon_version():
-            return "This node was made by a newer Cellular Noise; update the extension instead of downgrading it"
+        if newer := recognise.newer_version_problem(tree):
+            return f"This node was {newer}: update the extension instead of downgrading the node"
         return ""
 
     def rebuild(self, tree):
-        return node_group.refresh_tree(tree)
+        return group_builder.refresh_tree(tree)
 
 
 class CELLULAR_NOISE_OT_recompile(_ShaderRebuildOperator, bpy.types.Operator):
@@ -144,7 +144,7 @@ class CELLULAR_NOISE_OT_recompile(_ShaderRebuildOperator, bpy.types.Operator):
     done_message = "Cellular Noise shader compiled"
 
     def rebuild(self, tree):
-        return node_group.recompile_tree(tree)
+        return group_builder.recompile_tree(tree)
 
 
 def _draw_problems(layout, problems):
@@ -211,13 +211,13 @@ def _dropdown(setting):
     items = [(c.identifier, c.label, c.description, c.code) for c in setting.choices]
 
     def get(node):
-        if not node_group.is_cellular_node(node):
+        if not recognise.is_cellular_node(node):
             return setting.default_code
-        return setting.code(node_group.get_settings(node)[setting.keyword])
+        return setting.code(node_settings.get_settings(node)[setting.keyword])
 
     def set_(node, value):
-        if node_group.is_cellular_node(node):
-            node_group.set_settings(node, **{setting.keyword: setting.by_code(value).identifier})
+        if recognise.is_cellular_node(node):
+            node_settings.set_settings(node, **{setting.keyword: setting.by_code(value).identifier})
 
     return EnumProperty(name=setting.socket, description=setting.description, items=items, get=get, set=set_)
 

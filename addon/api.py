@@ -1,0 +1,48 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The public Python API of the Cellular Noise node (``addon.new_node`` and friends).
+
+The node is a plain ShaderNodeGroup around an internal OSL Script node, not a node
+class of its own, so that saved files render the same without the add-on
+(docs/design.md#node-group). All settings are inputs of the group node, so they travel
+with the file as well.
+"""
+from __future__ import annotations
+
+from . import group_builder
+from .node_settings import get_settings, set_settings
+from .osl_compiler import ShaderCompileError
+from .recognise import ERROR_KEY, NODE_LABEL, is_cellular_node
+from .vocabulary import MENU_BY_KEYWORD
+
+__all__ = ["ShaderCompileError", "get_settings", "is_cellular_node", "new_node", "set_settings"]
+
+
+def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", grid="UNIFORM",
+             *, hash="PCG", traversal="OPTIMAL"):
+    """Add a Cellular Noise node to ``node_tree`` (a material's or a group's shader tree).
+
+    Keywords take Blender-style enum spellings: dimensions '2D' | '3D' | '4D';
+    feature 'F1' | 'F2' | 'F3' | 'F4' | 'F2_F1' (also 'F2-F1', the difference F2 - F1);
+    distance 'EUCLIDEAN' | 'MANHATTAN' | 'CHEBYCHEV' | 'MINKOWSKI'; grid 'UNIFORM' |
+    'ADAPTIVE'; hash 'PCG' | 'MCG'; traversal 'OPTIMAL' | 'WORLEY'. Value inputs are
+    ordinary sockets: ``node.inputs['Scale'].default_value = 8``.
+
+    Returns the ShaderNodeGroup. Raises ValueError for an unknown choice and
+    ShaderCompileError (node attached, left in the tree) when the shader does not compile.
+    """
+    if getattr(node_tree, "bl_idname", None) != "ShaderNodeTree":
+        raise TypeError(f"Cellular Noise: new_node needs a shader node tree (e.g. material.node_tree), "
+                        f"not {node_tree!r}")
+    requested = dict(dimensions=dimensions, feature=feature, distance=distance, grid=grid,
+                     hash=hash, traversal=traversal)
+    for keyword, name in requested.items():
+        MENU_BY_KEYWORD[keyword].choice(name)  # validate before touching the file
+    tree = group_builder.reusable_tree() or group_builder.new_tree()
+    node = node_tree.nodes.new("ShaderNodeGroup")
+    node.node_tree = tree
+    node.label = NODE_LABEL
+    node.width = 170
+    set_settings(node, **requested)
+    if tree.get(ERROR_KEY):
+        raise ShaderCompileError(f"Cellular Noise shader failed to compile: {tree[ERROR_KEY]}", node)
+    return node

@@ -1,0 +1,250 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Building the Cellular Noise group tree: its interface, Menu Switches and internals.
+
+Inside: Group Input -> (Menu Switches on 5.x) -> the main Script node running the shipped
+shader from a Text of the file -> Group Output; the Vector goes through a small helper
+Script node that picks Generated coordinates when nothing is linked
+(docs/design.md#generated-coordinates).
+"""
+from __future__ import annotations
+
+import contextlib
+
+import bpy
+
+from . import shader_source
+from .node_settings import get_settings, set_settings
+from .osl_compiler import ShaderCompileError, compile_script_node, pragma_once_problem
+from .recognise import (ADVANCED_PANEL, COORDINATES_NODE_NAME, COORDINATES_TEXT_NAME, ERROR_KEY,
+                        SCRIPT_NODE_NAME, TEXT_HASH_KEY, TEXT_NAME, TREE_NAME, VERSION_KEY,
+                        coordinates_node, find_socket, has_menu_sockets, interface_socket,
+                        is_cellular_tree, iter_cellular_nodes, script_node, tree_version)
+from .vocabulary import MENU_SETTINGS, OUTPUTS, VALUE_INPUTS
+
+# The helper shader's source, shipped next to this file; its Text in the file is named
+# COORDINATES_TEXT_NAME, as the file itself.
+COORDINATES_SOURCE = shader_source.PACKAGE_ROOT / "addon" / COORDINATES_TEXT_NAME
+
+
+def _new_interface_socket(tree, name, in_out, socket_type, parent=None):
+    kwargs = {"parent": parent} if parent is not None else {}
+    return tree.interface.new_socket(name, in_out=in_out, socket_type=socket_type, **kwargs)
+
+
+def ensure_interface(tree):
+    """Add missing group sockets; existing ones stay, so links on the nodes survive."""
+    existing = {(item.in_out, item.name) for item in tree.interface.items_tree if item.item_type == "SOCKET"}
+    menu_type = "NodeSocketMenu" if has_menu_sockets() else "NodeSocketInt"
+
+    def add(name, socket_type, description, default=None, lo=None, hi=None, subtype="NONE",
+            hide_value=False, parent=None):
+        if ("INPUT", name) in existing:
+            return
+        socket = _new_interface_socket(tree, name, "INPUT", socket_type, parent)
+        socket.description = description
+        if lo is not None:
+            socket.min_value, socket.max_value = lo, hi
+        if default is not None:
+            socket.default_value = default
+        if subtype != "NONE" and hasattr(socket, "subtype"):
+            socket.subtype = subtype
+        socket.hide_value = hide_value
+
+    def add_menu(setting, parent=None):
+        if menu_type == "NodeSocketMenu":  # items and default come from its Menu Switch
+            add(setting.socket, menu_type, setting.description, parent=parent)
+            return
+        # 4.5: an Int socket whose tooltip lists the codes the sidebar dropdown writes.
+        codes = "; ".join(f"{c.code} = {c.label}" for c in setting.choices)
+        add(setting.socket, menu_type, f"{setting.description} ({codes})", setting.default_code,
+            setting.min_code, setting.max_code, parent=parent)
+
+    for output in OUTPUTS:
+        if ("OUTPUT", output.socket) not in existing:
+            _new_interface_socket(tree, output.socket, "OUTPUT", output.socket_type)
+    for setting in MENU_SETTINGS:
+        if not setting.advanced:
+            add_menu(setting)
+    for value in VALUE_INPUTS:
+        add(value.socket, value.socket_type, value.description, value.default,
+            value.min_value, value.max_value, value.subtype, value.hide_value)
+    panel = next((item for item in tree.interface.items_tree
+                  if item.item_type == "PANEL" and item.name == ADVANCED_PANEL), None)
+    if panel is None:
+        panel = tree.interface.new_panel(ADVANCED_PANEL, default_closed=True)
+    for setting in MENU_SETTINGS:
+        if setting.advanced:
+            add_menu(setting, parent=panel)
+
+
+def _menu_switches(tree, group_in) -> dict:
+    """Per OSL parameter, the socket that feeds it: a Menu Switch from the group's Menu
+    input (5.x), or the group's Int input itself (4.5)."""
+    sources = {}
+    for row, setting in enumerate(MENU_SETTINGS):
+        source = find_socket(group_in.outputs, setting.socket)
+        if source.type == "MENU":
+            switch = tree.nodes.new("GeometryNodeMenuSwitch")
+            switch.data_type = "INT"
+            switch.label = setting.socket
+            switch.location = (-350, 300 - 160 * row)
+            switch.enum_items.clear()
+            for index, choice in enumerate(setting.choices):
+                item = switch.enum_items.new(choice.label)
+                item.description = choice.description
+                switch.inputs[index + 1].default_value = choice.code
+            tree.links.new(source, switch.inputs[0])
+            source = switch.outputs[0]
+        sources[setting.parameter] = source
+    return sources
+
+
+def build_internals(tree) -> tuple[bool, str]:
+    """(Re)create the nodes inside the group around its Text; returns the compile result.
+
+    Callers keep instance settings with ``_keep_settings`` because Menu Switch items
+    get new identifiers when rebuilt.
+    """
+    # The Script node stays: assigning its Text (or mode) makes Cycles compile at once,
+    # outside our error capture, and a '#pragma once' text would crash Blender there.
+    script = script_node(tree)
+    coordinates = coordinates_node(tree)
+    for node in [n for n in tree.nodes if n not in (script, coordinates)]:
+        tree.nodes.remove(node)
+    if script is None:
+        script = tree.nodes.new("ShaderNodeScript")
+    coordinates, coordinates_ok, coordinates_error = _coordinates_node(tree, coordinates)
+    generated = tree.nodes.new("ShaderNodeTexCoord")
+    generated.location = (-700, -450)
+    group_in = tree.nodes.new("NodeGroupInput")
+    group_in.location = (-700, 0)
+    group_out = tree.nodes.new("NodeGroupOutput")
+    group_out.location = (300, 0)
+    script.name = script.label = SCRIPT_NODE_NAME
+    script.width = 220
+    # Menu Switches first: they give the group's Menu sockets their items, which the
+    # instances' settings need even while the shader does not compile.
+    setting_sources = _menu_switches(tree, group_in)
+    ok, message = compile_script_node(script)
+    if ok and not coordinates_ok:
+        ok, message = False, coordinates_error
+    tree[ERROR_KEY] = message
+    if ok:
+        for value in VALUE_INPUTS:
+            if value.socket != "Vector":
+                tree.links.new(find_socket(group_in.outputs, value.socket), script.inputs[value.parameter])
+        # The Vector goes through the coordinates node, which falls back to Generated.
+        tree.links.new(find_socket(group_in.outputs, "Vector"), coordinates.inputs["Vector"])
+        tree.links.new(generated.outputs["Generated"], coordinates.inputs["Generated"])
+        tree.links.new(coordinates.outputs["Coordinates"], script.inputs["Vector"])
+        for script_input, source in setting_sources.items():
+            tree.links.new(source, script.inputs[script_input])
+        for output in OUTPUTS:
+            tree.links.new(script.outputs[output.parameter], find_socket(group_out.inputs, output.socket))
+    for setting in MENU_SETTINGS:
+        socket = interface_socket(tree, setting.socket)
+        if socket.socket_type == "NodeSocketMenu":
+            socket.default_value = setting.choice(setting.default).label
+    return ok, message
+
+
+def _coordinates_node(tree, node):
+    """The helper Script node choosing Vector or Generated, its Text the shipped one."""
+    source = COORDINATES_SOURCE.read_text(encoding="utf-8")
+    text = node.script if node is not None else None
+    if text is None:
+        text = bpy.data.texts.get(COORDINATES_TEXT_NAME) or bpy.data.texts.new(COORDINATES_TEXT_NAME)
+    if text.as_string().rstrip() != source.rstrip():
+        text.from_string(source)
+    if node is None:
+        node = tree.nodes.new("ShaderNodeScript")
+        node.name = node.label = COORDINATES_NODE_NAME
+        node.location = (-350, -450)
+        node.mode = "INTERNAL"
+    if node.script != text:
+        node.script = text
+    ok, message = compile_script_node(node)
+    return node, ok, message
+
+
+def _instances(tree):
+    return [node for node in iter_cellular_nodes() if node.node_tree == tree]
+
+
+@contextlib.contextmanager
+def _keep_settings(tree):
+    kept = [(node, get_settings(node)) for node in _instances(tree)]
+    try:
+        yield
+    finally:
+        for node, settings in kept:
+            set_settings(node, **settings)
+
+
+def _stamp(tree, source_text: str):
+    tree[VERSION_KEY] = shader_source.version_string(shader_source.addon_version())
+    tree[TEXT_HASH_KEY] = shader_source.text_hash(source_text)
+
+
+def _shipped_text_into(tree) -> str:
+    """Write the shipped shader into the tree's Text (made anew if it was deleted)."""
+    source = shader_source.shader_text()
+    if problem := pragma_once_problem(str(shader_source.shader_path()), source):
+        raise ShaderCompileError(problem)
+    script = script_node(tree)
+    if script is None:
+        script = tree.nodes.new("ShaderNodeScript")
+    text = script.script
+    if text is None:
+        text = bpy.data.texts.new(TEXT_NAME)
+    text.from_string(source)  # before the assignment below, which compiles it
+    if script.script != text or script.mode != "INTERNAL":
+        script.script = None
+        script.mode = "INTERNAL"
+        script.script = text
+    return source
+
+
+def new_tree():
+    """A new Cellular Noise group tree built from the shipped shader."""
+    tree = bpy.data.node_groups.new(TREE_NAME, "ShaderNodeTree")
+    source = _shipped_text_into(tree)
+    _stamp(tree, source)
+    ensure_interface(tree)
+    build_internals(tree)
+    return tree
+
+
+def refresh_tree(tree) -> tuple[bool, str]:
+    """Regenerate the embedded Text from the shipped shader and re-link (upgrade, repair).
+
+    Keeps every instance's settings and the links around it.
+    """
+    with _keep_settings(tree):
+        source = _shipped_text_into(tree)
+        _stamp(tree, source)
+        ensure_interface(tree)
+        result = build_internals(tree)
+    return result
+
+
+def recompile_tree(tree) -> tuple[bool, str]:
+    """Compile the tree's Text as it is now (e.g. after a user edit) and re-link."""
+    with _keep_settings(tree):
+        result = build_internals(tree)
+    return result
+
+
+def reusable_tree():
+    """A group of this file built from the current shipped shader, unedited and compiled.
+
+    A group built from another shader keeps its look: new nodes get a new group.
+    """
+    current, shipped = shader_source.addon_version(), shader_source.shipped_hash()
+    for tree in bpy.data.node_groups:
+        script = script_node(tree) if is_cellular_tree(tree) else None
+        if script is None or script.script is None or tree.get(ERROR_KEY) or tree_version(tree) != current:
+            continue
+        if tree.get(TEXT_HASH_KEY) == shipped == shader_source.text_hash(script.script.as_string()):
+            return tree
+    return None
