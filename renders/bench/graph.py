@@ -12,6 +12,8 @@ from pathlib import Path
 
 import bpy
 
+from addon import osl_compiler
+from renders import cycles_scene
 from renders.bench.configs import CELLULAR_INPUTS
 from renders.bench.materialx import genosl_include_dir, worley_source
 
@@ -20,15 +22,6 @@ SOURCES = {"cellular": REPO / "osl" / "cellular_noise.osl"}  # worker may point 
 CELLULAR_SETTINGS = CELLULAR_INPUTS
 MATERIALX_SETTINGS = ("Dimensions", "Feature")
 PLANE_SPACING = 10.0
-
-
-def _compile_script(node) -> None:
-    from cycles import osl as cycles_osl
-    errors = []
-    ok = cycles_osl.update_script_node(node, lambda kind, msg: errors.append(msg)
-                                       if "ERROR" in kind else None)
-    if not ok:
-        raise RuntimeError(f"OSL compile of {node.script.name} failed: {errors}")
 
 
 def script_group(name: str, source: str, settings: tuple[str, ...]):
@@ -40,7 +33,7 @@ def script_group(name: str, source: str, settings: tuple[str, ...]):
     script = group.nodes.new("ShaderNodeScript")
     script.mode = "INTERNAL"
     script.script = text
-    _compile_script(script)
+    osl_compiler.compile_or_raise(script)
     g_in, g_out = group.nodes.new("NodeGroupInput"), group.nodes.new("NodeGroupOutput")
     for socket_name in ("Vector", "W") + settings:
         socket = script.inputs[socket_name]
@@ -138,19 +131,9 @@ def plane(name: str, scene, material, x: float = 0.0):
 def bench_scene(name: str, system: str, resolution: int, samples: int, persistent: bool):
     """An empty Cycles CPU scene with an orthographic camera framing one plane at x=0."""
     scene = bpy.data.scenes.new(name)
-    scene.render.engine = "CYCLES"
-    cyc = scene.cycles
-    cyc.device, cyc.shading_system = "CPU", system == "osl"
-    cyc.samples, cyc.use_adaptive_sampling, cyc.use_denoising = samples, False, False
-    cyc.max_bounces = 0
-    scene.render.resolution_x = scene.render.resolution_y = resolution
-    scene.render.resolution_percentage = 100
-    scene.render.use_persistent_data = persistent
-    camera = bpy.data.objects.new(name + "_camera", bpy.data.cameras.new(name + "_camera"))
-    camera.data.type, camera.data.ortho_scale = "ORTHO", 2.0
-    camera.location.z = 5.0
-    scene.collection.objects.link(camera)
-    scene.camera = camera
+    cycles_scene.configure(scene, resolution, samples=samples, osl=system == "osl",
+                           persistent_data=persistent)
+    cycles_scene.ortho_camera(scene, name=name + "_camera")
     return scene
 
 
