@@ -1,191 +1,114 @@
 """Farm-ready files: a saved node renders identically in a fresh process without the
 add-on, and opening older, newer or damaged files with the add-on does the right thing.
+
+The bpy side is tests/bpy_side/addon_files.py (and without_addon.py).
 """
+import os
+from pathlib import Path
+
 import pytest
 
-from test_addon_common import run_scene
+from bpy_runner import REPO, bpy_version, run_bpy_function, run_bpy_functions
 
 pytestmark = [pytest.mark.slow]
+SIDE = "tests.bpy_side.addon_files"
+# Saved by the add-on 1.0.0 (commit 7602bc2) with bpy 5.3: one material, one node.
+MADE_BY_1_0_0 = REPO / "tests" / "data" / "made_by_1_0_0.blend"
 
-MAKE_FILES = r'''
-from addon import node_group
-addon = register_addon()
-scene, plane = setup_scene()
-tree, color_in = emission_material(plane)
-node = addon.new_node(tree, feature='F2', distance='MANHATTAN')
-node.inputs['Scale'].default_value = 7.0
-tree.links.new(node.outputs['Color'], color_in)
-np.save(os.path.join(OUT, "reference.npy"), render_pixels(scene, "reference"))
-bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, "farm.blend"))
 
-def variant(name, change):
-    bpy.ops.wm.open_mainfile(filepath=os.path.join(OUT, "farm.blend"))
-    change(bpy.data.node_groups["Cellular Noise"])
-    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, name + ".blend"))
+@pytest.fixture(scope="module")
+def farm_files(tmp_path_factory) -> str:
+    folder = str(tmp_path_factory.mktemp("farm"))
+    assert run_bpy_function(f"{SIDE}:make_files", folder=folder, timeout=180) == [
+        "farm", "older", "newer", "missing"]
+    return folder
 
-def older(group):
-    # As a 0.9 file might be: older version stamp, older text, no Random output yet.
-    group[node_group.VERSION_KEY] = "0.9.0"
-    text = node_group.script_node(group).script
-    text.from_string(text.as_string() + "\n// written by Cellular Noise 0.9\n")
-    group.interface.remove(node_group._interface_socket(group, "Random", "OUTPUT"))
 
-def newer(group):
-    group[node_group.VERSION_KEY] = "99.0.0"
-    text = node_group.script_node(group).script
-    text.from_string(text.as_string() + "\n// written by Cellular Noise 99\n")
-
-def missing_text(group):
-    bpy.data.texts.remove(node_group.script_node(group).script)
-
-variant("older", older)
-variant("newer", newer)
-variant("missing", missing_text)
-report("ok")
-'''
-
-WITHOUT_ADDON = r'''
-bpy.ops.wm.open_mainfile(filepath=os.path.join(OUT, "farm.blend"))
-import sys
-scene = bpy.context.scene
-tree = bpy.data.materials["Cellular"].node_tree
-node = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeGroup")
-pixels = render_pixels(scene, "farm")
-reference = np.load(os.path.join(OUT, "reference.npy"))
-report({"addon_loaded": [m for m in sys.modules if m == "addon" or m.startswith("addon.") or "cellular_noise" in m],
-        "node_types": sorted(n.bl_idname for n in tree.nodes),
-        "color_linked": node.outputs["Color"].is_linked,
-        "identical": bool(np.array_equal(pixels, reference)), "stats": stats(pixels)})
-'''
-
-WITH_ADDON = r'''
-import contextlib, io
-from addon import diagnostics, node_group
-addon = register_addon()
-reference = np.load(os.path.join(OUT, "reference.npy"))
-shipped = node_group.shader_source.shader_text()
-
-def open_file(name):
-    log = io.StringIO()
-    with contextlib.redirect_stderr(log):
-        bpy.ops.wm.open_mainfile(filepath=os.path.join(OUT, name + ".blend"))
-    group = bpy.data.node_groups["Cellular Noise"]
-    tree = bpy.data.materials["Cellular"].node_tree
-    node = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeGroup")
-    script = node_group.script_node(group)
-    return log.getvalue(), group, node, {
-        "version": group[node_group.VERSION_KEY],
-        "text_is_shipped": script.script is not None and script.script.as_string().strip() == shipped.strip(),
-        "outputs": [s.name for s in node.outputs],
-        "settings": addon.get_settings(node),
-        "scale": node.inputs["Scale"].default_value,
-        "color_linked": node.outputs["Color"].is_linked,
-        "problems": [m for _, m in diagnostics.node_problems(node)],
-    }
-
-result = {}
-for name in ("older", "missing"):
-    log, group, node, state = open_file(name)
-    state["log"] = log
-    state["identical"] = bool(np.array_equal(render_pixels(bpy.context.scene, name), reference))
-    result[name] = state
-
-log, group, node, state = open_file("newer")
-state["log"] = log
-state["marker_kept"] = "Cellular Noise 99" in node_group.script_node(group).script.as_string()
-try:
-    bpy.ops.node.cellular_noise_restore_shader(group=group.name)
-    state["restore"] = "allowed"
-except RuntimeError as error:
-    state["restore"] = str(error)
-result["newer"] = state
-
-# The add-on disabled while a file uses it: the node keeps its links and renders the same.
-bpy.ops.wm.open_mainfile(filepath=os.path.join(OUT, "farm.blend"))
-addon.unregister()
-tree = bpy.data.materials["Cellular"].node_tree
-node = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeGroup")
-result["disabled"] = {"links": len(tree.links), "color_linked": node.outputs["Color"].is_linked,
-                      "identical": bool(np.array_equal(render_pixels(bpy.context.scene, "disabled"), reference)),
-                      "panel_gone": not hasattr(bpy.types, "NODE_PT_cellular_noise")}
-report(result)
-'''
+@pytest.fixture(scope="module")
+def opened(farm_files) -> dict:
+    """Each variant opened with the add-on, in one bpy process."""
+    calls = {name: ("open_with_addon", {"name": name}) for name in ("older", "missing", "newer")}
+    calls.update(restore_newer=("restore_newer", {}), disabled=("disabled_while_open", {}))
+    results = run_bpy_functions([(f"{SIDE}:{function}", {"folder": farm_files, **kwargs})
+                                 for function, kwargs in calls.values()], timeout=300)
+    return dict(zip(calls, results))
 
 
 @pytest.mark.bpy45
-def test_farm_file_renders_identically_without_the_addon(tmp_path):
-    out = f"OUT = {str(tmp_path)!r}\n"
-    assert run_scene(out + MAKE_FILES) == ["ok"]
-    [farm] = run_scene(out + WITHOUT_ADDON)
+def test_saved_file_renders_identically_without_the_addon(farm_files):
+    farm = run_bpy_function("tests.bpy_side.without_addon:render_without_addon", folder=farm_files, timeout=180)
     assert not farm["addon_loaded"]
     assert "NodeUndefined" not in farm["node_types"] and "ShaderNodeGroup" in farm["node_types"]
     assert farm["color_linked"]
     assert farm["stats"]["std"] > 0.01
     assert farm["identical"], "the file must render the same without the extension"
 
-    [r] = run_scene(out + WITH_ADDON)
-    older, missing, newer, disabled = r["older"], r["missing"], r["newer"], r["disabled"]
-    for upgraded in (older, missing):
-        assert upgraded["version"] == "1.0.0" and upgraded["text_is_shipped"]
-        assert upgraded["outputs"] == ["Distance", "Color", "Position", "W", "Random"]
-        assert upgraded["settings"]["feature"] == "F2" and upgraded["settings"]["distance"] == "MANHATTAN"
-        assert upgraded["scale"] == 7.0 and upgraded["color_linked"]
-        assert upgraded["problems"] == []
-        assert upgraded["identical"]
-    assert "upgraded from 0.9.0" in older["log"]
-    assert "shader text was missing" in missing["log"]
 
-    assert newer["version"] == "99.0.0" and newer["marker_kept"]
+@pytest.mark.bpy45
+@pytest.mark.parametrize("variant, logged", [("older", "upgraded from 0.9.0"),
+                                             ("missing", "shader text was missing")])
+def test_older_or_damaged_file_is_rebuilt_keeping_settings_and_look(opened, variant, logged):
+    upgraded = opened[variant]
+    assert logged in upgraded["log"]
+    assert upgraded["version"] == "1.0.0" and upgraded["text_is_shipped"]
+    assert upgraded["outputs"] == ["Distance", "Color", "Position", "W", "Random"]
+    assert upgraded["settings"]["feature"] == "F2" and upgraded["settings"]["distance"] == "MANHATTAN"
+    assert upgraded["scale"] == 7.0 and upgraded["color_linked"]
+    assert upgraded["problems"] == []
+    assert upgraded["identical"]
+
+
+@pytest.mark.bpy45
+def test_file_from_a_newer_addon_is_left_unchanged(opened):
+    newer, restore = opened["newer"], opened["restore_newer"]
     assert "newer" in newer["log"] and "left unchanged" in newer["log"]
+    assert newer["version"] == "99.0.0"
     assert any("newer than the installed 1.0.0" in m for m in newer["problems"])
-    assert "newer Cellular Noise" in newer["restore"]
     assert newer["color_linked"] and newer["settings"]["feature"] == "F2"
+    assert "newer than the installed 1.0.0" in restore["refusal"]
+    assert restore["marker_kept"] and restore["version"] == "99.0.0"
 
-    assert disabled == {"links": 2, "color_linked": True, "identical": True, "panel_gone": True}
+
+@pytest.mark.bpy45
+def test_disabling_the_addon_keeps_the_node_rendering(opened):
+    assert opened["disabled"] == {"links": 2, "color_linked": True, "identical": True, "panel_gone": True}
+
+
+def test_file_saved_by_1_0_0_upgrades_and_renders_like_a_new_node():
+    """Found again by their names after the helper shader's file was renamed
+    (generated_fallback.osl -> cellular_noise_coordinates.osl): the group's two Script
+    nodes and their Texts, rebuilt in place, render as a node made today."""
+    assert bpy_version() >= (5, 3), "the file was saved by bpy 5.3"
+    r = run_bpy_function(f"{SIDE}:upgrade_saved_file", path=str(MADE_BY_1_0_0), timeout=180)
+    assert r["made_by"] == "1.0.0"
+    assert r["settings"] == dict(dimensions="3D", feature="F1", distance="EUCLIDEAN", grid="UNIFORM",
+                                 hash="PCG", traversal="OPTIMAL")
+    nodes = ["Cellular Noise Coordinates", "Cellular Noise OSL"]
+    texts = ["cellular_noise.osl", "cellular_noise_coordinates.osl"]
+    assert r["before"]["script_nodes"] == r["after"]["script_nodes"] == nodes
+    assert r["before"]["texts"] == r["after"]["texts"] == texts
+    assert r["after"]["script_text"] == "cellular_noise.osl"
+    assert r["after"]["coordinates_text"] == "cellular_noise_coordinates.osl" and r["after"]["coordinates_shipped"]
+    assert r["problems"] == []
+    assert r["stats"]["std"] > 0.01
+    assert r["identical_to_fresh"]
 
 
 def _bpy45_python():
     """The bpy 4.5 interpreter of `make venv` (or CELLULAR_BPY45_PYTHON), if present."""
-    import os
-    from pathlib import Path
-    from bpy_runner import REPO
     candidate = Path(os.environ.get("CELLULAR_BPY45_PYTHON", REPO / ".venv-bpy45" / "bin" / "python"))
     return str(candidate) if candidate.exists() else None
 
 
 def test_file_from_45_opens_in_5x(tmp_path):
     """An artist moving from the 4.5 LTS: Int settings keep working and stay editable."""
-    from bpy_runner import bpy_version
     python45 = _bpy45_python()
     assert bpy_version() >= (5, 0), "runs in the bpy 5.x pass only (not marked bpy45)"
     if python45 is None:
         pytest.skip("needs the bpy 4.5 venv (make venv creates .venv-bpy45) or CELLULAR_BPY45_PYTHON")
-    out = f"OUT = {str(tmp_path)!r}\n"
-    assert run_scene(out + r'''
-import addon
-scene, plane = setup_scene()
-tree, color_in = emission_material(plane)
-node = addon.new_node(tree, feature='F3', distance='CHEBYCHEV')
-tree.links.new(node.outputs['Color'], color_in)
-bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, "from45.blend"))
-report(bpy.app.version[:2])
-''', python=python45) == [[4, 5]]
-    [r] = run_scene(out + r'''
-from addon import diagnostics
-addon = register_addon()
-bpy.ops.wm.open_mainfile(filepath=os.path.join(OUT, "from45.blend"))
-tree = bpy.data.materials["Cellular"].node_tree
-node = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeGroup")
-result = {"socket_type": next(s for s in node.inputs if s.name == "Feature").bl_idname,
-          "settings": addon.get_settings(node), "problems": diagnostics.node_problems(node)}
-addon.set_settings(node, distance='MINKOWSKI')
-result["exponent_shown"] = not next(s for s in node.inputs if s.name == "Exponent").hide
-bpy.ops.node.cellular_noise_restore_shader(group=node.node_tree.name)
-result["after_restore"] = addon.get_settings(node)
-result["color_linked"] = node.outputs["Color"].is_linked
-result["stats"] = stats(render_pixels(bpy.context.scene, "from45"))
-report(result)
-''')
+    path = str(tmp_path / "from45.blend")
+    assert run_bpy_function(f"{SIDE}:save_for_other_version", path=path, python=python45, timeout=180) == [4, 5]
+    r = run_bpy_function(f"{SIDE}:open_from_45", path=path, timeout=180)
     assert r["socket_type"] == "NodeSocketInt"
     assert r["settings"]["feature"] == "F3" and r["settings"]["distance"] == "CHEBYCHEV"
     assert r["problems"] == []

@@ -1,6 +1,7 @@
 """Every shader in osl/ compiles with Cycles' own OSL compiler and is self-contained
 (issue 3, items 1 and 5): no ``#pragma`` (``#pragma once`` segfaults the compiler, see
-shared/NOTES.md), no include but stdosl.h."""
+docs/design.md#pragma-once), no include but stdosl.h. The bpy side is
+tests/bpy_side/osl_shaders.py."""
 from __future__ import annotations
 
 import re
@@ -8,19 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from bpy_runner import REPO, run_bpy
+from bpy_runner import REPO, run_bpy_function
 
 SHADERS = sorted((REPO / "osl").glob("*.osl"))
 INCLUDE = re.compile(r'^\s*#\s*include\s*[<"]([^>"]+)[>"]', re.MULTILINE)
-
-COMPILE = r'''
-import _cycles, os, tempfile
-with tempfile.TemporaryDirectory() as tmp:
-    oso = os.path.join(tmp, "out.oso")
-    ok = _cycles.osl_compile({source!r}, oso)
-    report({{"ok": bool(ok), "oso": os.path.getsize(oso) if os.path.exists(oso) else 0}})
-'''
-
 
 def test_there_are_shaders():
     assert SHADERS, "osl/ holds no .osl file"
@@ -30,7 +22,7 @@ def test_there_are_shaders():
 @pytest.mark.parametrize("shader", SHADERS, ids=[s.name for s in SHADERS])
 def test_compiles_with_cycles(shader: Path):
     # A subprocess: a compiler crash fails this test only.
-    result = run_bpy(COMPILE.format(source=str(shader)))[-1]
+    result = run_bpy_function("tests.bpy_side.osl_shaders:compile_file", source=str(shader))
     assert result["ok"], f"_cycles.osl_compile failed on {shader.name} (see its stderr)"
     assert result["oso"] > 0, f"{shader.name}: compiler reported success but wrote no .oso"
 
@@ -44,33 +36,14 @@ def test_is_self_contained(shader: Path):
     assert set(includes) <= {"stdosl.h"}, f"{shader.name} includes {includes}"
 
 
-INTERFACE = r'''
-import cycles.osl, addon.node_group as ng
-ng._ensure_oslquery()
-text = bpy.data.texts.new("shader.osl")
-text.from_string(open({source!r}).read())
-tree = bpy.data.materials.new("m").node_tree or bpy.data.node_groups.new("g", "ShaderNodeTree")
-node = tree.nodes.new("ShaderNodeScript")
-node.mode = "INTERNAL"
-node.script = text
-ok = cycles.osl.update_script_node(node, lambda kind, msg: None)
-def value(s):
-    v = getattr(s, "default_value", None)
-    return list(v) if hasattr(v, "__len__") else v
-report({{"ok": bool(ok),
-         "inputs": [(s.identifier, s.bl_idname, value(s)) for s in node.inputs],
-         "outputs": [(s.identifier, s.bl_idname) for s in node.outputs]}})
-'''
-
-
 @pytest.mark.bpy45
 def test_compiled_parameters_equal_the_vocabulary():
     """Names, order, socket types and defaults of the compiled shader are those of
     addon/vocabulary.py (the generator writes them from it)."""
     from addon import vocabulary as vocab
     shader = REPO / "osl" / "cellular_noise.osl"
-    result = run_bpy(INTERFACE.format(source=str(shader)))[-1]
-    assert result["ok"]
+    result = run_bpy_function("tests.bpy_side.osl_shaders:script_node_interface", source=str(shader))
+    assert result["ok"], result["message"]
     defaults = vocab.shader_defaults()
     expected_inputs = []
     for name in vocab.SHADER_INPUTS:

@@ -1,0 +1,166 @@
+"""The probe inside bpy: build the scene a job describes, render it, save the pixels.
+
+Called in a fresh bpy process through renders.bpy_process.run_bpy_function.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from addon.osl_compiler import compile_or_raise
+from renders import cycles_scene
+
+from .encoding import GROUPS, SETTINGS, block_origin
+
+
+def render(job_dir: str) -> dict:
+    """Build the scene described by job.json, render it, save render.npy."""
+    job = Path(job_dir)
+    spec = json.loads((job / "job.json").read_text())
+    lay = spec["layout"]
+    scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"], exact=True)
+    image = _float_image("cn_queries", np.load(job / "queries.npy"))
+    shader_text = _text("cellular_noise.osl", spec["shader"])
+    selector_text = _text("probe_select.osl", spec["selector"])
+    if spec["constant_settings"]:
+        materials = [_material(f"cn_{i}", image, shader_text, selector_text, settings)
+                     for i, settings in enumerate(spec["settings"])]
+    else:
+        materials = [_material("cn_all", image, shader_text, selector_text, None)]
+    _tiles_object(scene, lay, spec["faces"], materials, len(GROUPS))
+    # One pixel per unit: the camera frames the tiles exactly.
+    cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
+                              location=(lay["width"] / 2, lay["height"] / 2, 10.0), name="cn_camera")
+    start = time.perf_counter()
+    pixels = cycles_scene.render_float_pixels(scene, str(job / "render.exr"))
+    render_seconds = time.perf_counter() - start
+    np.save(job / "render.npy", pixels)
+    return {"render_seconds": render_seconds}
+
+
+def _float_image(name, texels):
+    height, width, _ = texels.shape
+    image = bpy.data.images.new(name, width, height, alpha=True, float_buffer=True)
+    image.colorspace_settings.name = "Non-Color"
+    image.alpha_mode = "CHANNEL_PACKED"
+    image.pixels.foreach_set(np.ascontiguousarray(texels, dtype=np.float32).ravel())
+    image.pack()
+    return image
+
+
+def _text(name, body):
+    text = bpy.data.texts.new(name)
+    text.write(body)
+    return text
+
+
+def _script_node(nodes, text):
+    node = nodes.new("ShaderNodeScript")
+    node.mode = "INTERNAL"
+    node.script = text
+    compile_or_raise(node)
+    return node
+
+
+def _attribute(nodes, name):
+    node = nodes.new("ShaderNodeAttribute")
+    node.attribute_type = "GEOMETRY"
+    node.attribute_name = name
+    return node
+
+
+def _math(nodes, links, node_type, operation, a, b):
+    node = nodes.new(node_type)
+    node.operation = operation
+    links.new(a, node.inputs[0])
+    links.new(b, node.inputs[1])
+    return node.outputs[0]
+
+
+def _poisoned(nodes, links, value, prefix, vector):
+    """value + (a * a) * m, from face attributes: + 0 normally, +-inf or NaN on demand."""
+    kind, out = ("ShaderNodeVectorMath", "Vector") if vector else ("ShaderNodeMath", "Fac")
+    a = _attribute(nodes, prefix + ("a" if vector else "wa")).outputs[out]
+    m = _attribute(nodes, prefix + ("m" if vector else "wm")).outputs[out]
+    square = _math(nodes, links, kind, "MULTIPLY", a, a)
+    poison = _math(nodes, links, kind, "MULTIPLY", square, m)
+    return _math(nodes, links, kind, "ADD", value, poison)
+
+
+def _material(name, image, shader_text, selector_text, settings):
+    """Image -> (poison) -> cellular_noise -> selector -> emission."""
+    material = bpy.data.materials.new(name)
+    if hasattr(material, "use_nodes") and not material.node_tree:
+        material.use_nodes = True
+    tree = material.node_tree
+    nodes, links = tree.nodes, tree.links
+    nodes.clear()
+    coords = nodes.new("ShaderNodeTexCoord")
+    texture = nodes.new("ShaderNodeTexImage")
+    texture.image = image
+    texture.interpolation = "Closest"
+    texture.extension = "EXTEND"
+    links.new(coords.outputs["Window"], texture.inputs["Vector"])
+    vector = _poisoned(nodes, links, texture.outputs["Color"], "cn_poison_", True)
+    w = _poisoned(nodes, links, texture.outputs["Alpha"], "cn_poison_", False)
+    noise = _script_node(nodes, shader_text)
+    links.new(vector, noise.inputs["Vector"])
+    links.new(w, noise.inputs["W"])
+    for input_name, kind in SETTINGS.items():
+        socket = noise.inputs[input_name]
+        if settings is None:
+            attr = _attribute(nodes, f"cn_{input_name}")
+            links.new(attr.outputs["Vector" if kind == "vector" else "Fac"], socket)
+        else:
+            socket.default_value = settings[input_name]
+    select = _script_node(nodes, selector_text)
+    links.new(_attribute(nodes, "cn_group").outputs["Fac"], select.inputs["Group"])
+    links.new(vector, select.inputs["VectorIn"])
+    links.new(w, select.inputs["WIn"])
+    for output_name in ("Distance", "Color", "Position", "OutW", "Random"):
+        links.new(noise.outputs[output_name], select.inputs[output_name])
+    for input_name in ("Dimensions", "Feature"):  # the ints the node saw, as floats
+        seen = nodes.new("ShaderNodeMath")
+        seen.operation = "ADD"
+        seen.inputs[1].default_value = 0.0
+        if settings is None:
+            links.new(_attribute(nodes, f"cn_{input_name}").outputs["Fac"], seen.inputs[0])
+        else:
+            seen.inputs[0].default_value = settings[input_name]
+        links.new(seen.outputs[0], select.inputs[input_name])
+    emission = nodes.new("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = 1.0
+    links.new(select.outputs["Out"], emission.inputs["Color"])
+    output = nodes.new("ShaderNodeOutputMaterial")
+    links.new(emission.outputs["Emission"], output.inputs["Surface"])
+    return material
+
+
+def _tiles_object(scene, lay, faces, materials, groups):
+    """One quad per (combination, group), pixel-aligned (1 pixel = 1 unit)."""
+    tile = lay["tile"]
+    n_faces = len(faces["cn_group"])
+    verts, polys = [], []
+    for block in range(n_faces):
+        x0, y0 = block_origin(block, lay)
+        base = len(verts)
+        verts += [(x0, y0, 0), (x0 + tile, y0, 0), (x0 + tile, y0 + tile, 0), (x0, y0 + tile, 0)]
+        polys.append((base, base + 1, base + 2, base + 3))
+    mesh = bpy.data.meshes.new("cn_tiles")
+    mesh.from_pydata(verts, [], polys)
+    for name, values in faces.items():
+        values = np.asarray(values, dtype=np.float32)
+        is_vector = values.ndim == 2
+        attr = mesh.attributes.new(name, "FLOAT_VECTOR" if is_vector else "FLOAT", "FACE")
+        attr.data.foreach_set("vector" if is_vector else "value", values.ravel())
+    for material in materials:
+        mesh.materials.append(material)
+    if len(materials) > 1:
+        mesh.polygons.foreach_set("material_index", np.arange(n_faces) // groups)
+    mesh.update()
+    obj = bpy.data.objects.new("cn_tiles", mesh)
+    scene.collection.objects.link(obj)
