@@ -14,75 +14,81 @@ Usage: python scripts/measure_compile.py [--runs N] [--shader osl/x.osl]
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-from renders.bpy_process import run_bpy  # noqa: E402
+from renders.bpy_process import run_bpy_function  # noqa: E402
 
-COMPILE = r'''
-import _cycles, tempfile, time, os
-times, ok = [], True
-for _ in range({runs}):
-    with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        ok = _cycles.osl_compile({source!r}, os.path.join(tmp, "out.oso")) and ok
-        times.append(time.perf_counter() - start)
-report({{"ok": ok, "times": times}})
-'''
+BPY_SIDE = "scripts.measure_compile"  # this module, imported in the bpy subprocess
 
-FIRST_RENDER = r'''
-import time
-from renders import cycles_scene
-scene = cycles_scene.configure(cycles_scene.empty_file(), 16, persistent_data=True)
-cycles_scene.ortho_camera(scene)
-plane = cycles_scene.plane(scene)
-material = bpy.data.materials.new("m")
-if not material.node_tree:
-    material.use_nodes = True
-nodes, links = material.node_tree.nodes, material.node_tree.links
-nodes.clear()
-text = bpy.data.texts.load({source!r})
-start = time.perf_counter()
-total = None
-for i in range({instances}):
-    node = nodes.new("ShaderNodeScript")
-    node.mode = "INTERNAL"
-    node.script = text
-    node.inputs["Seed"].default_value = i
-    if total is None:
-        total = node.outputs["Distance"]
-    else:
-        add = nodes.new("ShaderNodeMath")
-        links.new(total, add.inputs[0])
-        links.new(node.outputs["Distance"], add.inputs[1])
-        total = add.outputs[0]
-setup = time.perf_counter() - start
-emission = nodes.new("ShaderNodeEmission")
-links.new(total, emission.inputs["Strength"])
-output = nodes.new("ShaderNodeOutputMaterial")
-links.new(emission.outputs[0], output.inputs["Surface"])
-plane.data.materials.append(material)
-times = []
-for _ in range(2):
+# --- inside bpy (called through run_bpy_function) ---------------------------------------
+
+def bpy_compile_times(source: str, runs: int) -> dict:
+    """``_cycles.osl_compile`` of ``source``, ``runs`` times in this process."""
+    import _cycles
+    times, ok = [], True
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            ok = _cycles.osl_compile(source, os.path.join(tmp, "out.oso")) and ok
+            times.append(time.perf_counter() - start)
+    return {"ok": bool(ok), "times": times}
+
+
+def bpy_first_render(source: str, instances: int) -> dict:
+    """A 16x16 plane whose emission sums the Distance of ``instances`` Script nodes
+    (Seeds 0, 1, ...): the time to add the nodes, of the first render and of a second one
+    with persistent data."""
+    import bpy
+    from renders import cycles_scene
+    scene = cycles_scene.configure(cycles_scene.empty_file(), 16, persistent_data=True)
+    cycles_scene.ortho_camera(scene)
+    material, tree, _ = cycles_scene.emission_material("m")
+    nodes, links = tree.nodes, tree.links
+    emission = next(node for node in nodes if node.bl_idname == "ShaderNodeEmission")
+    cycles_scene.plane(scene, material)
+    text = bpy.data.texts.load(source)
     start = time.perf_counter()
-    bpy.ops.render.render()
-    times.append(time.perf_counter() - start)
-report({{"setup": setup, "first": times[0], "second": times[1]}})
-'''
+    total = None
+    for i in range(instances):
+        node = nodes.new("ShaderNodeScript")
+        node.mode = "INTERNAL"
+        node.script = text
+        node.inputs["Seed"].default_value = i
+        if total is None:
+            total = node.outputs["Distance"]
+        else:
+            add = nodes.new("ShaderNodeMath")
+            links.new(total, add.inputs[0])
+            links.new(node.outputs["Distance"], add.inputs[1])
+            total = add.outputs[0]
+    setup = time.perf_counter() - start
+    links.new(total, emission.inputs["Strength"])
+    times = []
+    for _ in range(2):
+        start = time.perf_counter()
+        bpy.ops.render.render()
+        times.append(time.perf_counter() - start)
+    return {"setup": setup, "first": times[0], "second": times[1]}
 
+
+# --- outside ------------------------------------------------------------------------------
 
 def compile_times(source: Path, runs: int) -> list:
-    result = run_bpy(COMPILE.format(source=str(source), runs=runs))[-1]
+    result = run_bpy_function(f"{BPY_SIDE}:bpy_compile_times", source=str(source), runs=runs)
     if not result["ok"]:
         raise SystemExit(f"{source}: Cycles' OSL compiler reported errors")
     return result["times"]
 
 
 def first_render(source: Path, instances: int, runs: int) -> dict:
-    samples = [run_bpy(FIRST_RENDER.format(source=str(source), instances=instances))[-1]
+    samples = [run_bpy_function(f"{BPY_SIDE}:bpy_first_render", source=str(source), instances=instances)
                for _ in range(runs)]
     return {key: statistics.median(s[key] for s in samples) for key in samples[0]}
 
