@@ -57,11 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument("--blend", type=Path, help="render this saved .blend instead")
     parser.add_argument("--frames", help="N, A-B, A-B:STEP or a comma list "
                                          "(default: the scene's whole frame range)")
-    parser.add_argument("--resolution", type=parse_resolution, default=DEFAULT_RESOLUTION,
+    # Settings of a built scene (a --blend keeps its own): None means the default.
+    parser.add_argument("--resolution", type=parse_resolution,
                         help=f"of the built scene; default {DEFAULT_RESOLUTION}")
-    parser.add_argument("--samples", type=positive_int, default=DEFAULT_SAMPLES,
+    parser.add_argument("--samples", type=positive_int,
                         help=f"of the built scene; default {DEFAULT_SAMPLES}")
-    parser.add_argument("--seed", type=int, default=0, help="cellular noise seed of the built scene")
+    parser.add_argument("--seed", type=int, help="cellular noise seed of the built scene; default 0")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="default renders/out/farm")
     parser.add_argument("--engine", choices=("auto", "slurm", "local"), default="auto",
                         help="auto: Slurm when sbatch is on PATH and a controller answers")
@@ -306,7 +307,23 @@ def resolve_inputs(args, renderer: str) -> tuple[Path, list[int]]:
     return prepare_blend(args, renderer, args.out), frames
 
 
+SCENE_SETTINGS = {"resolution": parse_resolution(DEFAULT_RESOLUTION), "samples": DEFAULT_SAMPLES,
+                  "seed": 0}
+
+
+def fill_scene_settings(args):
+    """Defaults for a built scene; for a --blend the settings are the file's own."""
+    given = [f"--{name}" for name in SCENE_SETTINGS if getattr(args, name) is not None]
+    if args.blend is not None and given:
+        raise FarmError(f"{', '.join(given)} set(s) the built scenes; a --blend renders with "
+                        f"its own settings (change them in the file)")
+    for name, default in SCENE_SETTINGS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+
+
 def farm(args) -> int:
+    fill_scene_settings(args)
     renderer = resolve_renderer(args.blender)
     logs = state_folder(args.out) / "logs"
     args.stem = args.blend.stem if args.blend else args.scene

@@ -110,6 +110,14 @@ def test_a_missing_blend_fails_with_a_message(tmp_path, capsys):
     assert status == 2 and f"--blend {tmp_path / 'shot.blend'}: no such file" in output
 
 
+def test_scene_settings_with_a_blend_are_refused(tmp_path, capsys):
+    blend = tmp_path / "shot.blend"
+    blend.write_bytes(b"BLENDER")
+    status, output = run_farm(capsys, "--blend", str(blend), "--samples", "4", "--out",
+                              str(tmp_path), "--engine", "local")
+    assert status == 2 and "--samples set(s) the built scenes" in output
+
+
 def test_frames_made_with_other_settings_are_never_mixed_in(tmp_path, capsys):
     record = state_folder(tmp_path) / "rock.settings.json"
     record.parent.mkdir()
