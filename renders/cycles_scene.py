@@ -54,9 +54,14 @@ def float_exr_output(scene, path: str):
 
 def render_float_pixels(scene, path: str):
     """Render to the EXR ``path`` and return its (height, width, 3) float32 pixels."""
-    import numpy as np
     float_exr_output(scene, path)
     bpy.ops.render.render(write_still=True, scene=scene.name)
+    return read_float_pixels(path)
+
+
+def read_float_pixels(path: str):
+    """The (height, width, 3) float32 pixels of an EXR, as stored."""
+    import numpy as np
     image = bpy.data.images.load(path)
     image.colorspace_settings.name = "Non-Color"
     pixels = np.empty(image.size[0] * image.size[1] * image.channels, dtype=np.float32)

@@ -14,6 +14,7 @@ from bpy_runner import REPO, run_bpy_function
 SHADERS = sorted((REPO / "osl").glob("*.osl"))
 INCLUDE = re.compile(r'^\s*#\s*include\s*[<"]([^>"]+)[>"]', re.MULTILINE)
 
+
 def test_there_are_shaders():
     assert SHADERS, "osl/ holds no .osl file"
 

@@ -1,4 +1,8 @@
-"""Helpers of the bpy-side add-on tests: a tiny Cycles OSL scene and float read-back."""
+"""Helpers of the bpy-side add-on tests: a tiny Cycles OSL scene and float read-back.
+
+No import of ``addon`` at module level: without_addon.py renders with these helpers in a
+process that must never import it.
+"""
 from __future__ import annotations
 
 import os

@@ -35,10 +35,12 @@ def render(job_dir: str) -> dict:
     # One pixel per unit: the camera frames the tiles exactly.
     cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
                               location=(lay["width"] / 2, lay["height"] / 2, 10.0), name="cn_camera")
+    out_path = str(job / "render.exr")
+    cycles_scene.float_exr_output(scene, out_path)
     start = time.perf_counter()
-    pixels = cycles_scene.render_float_pixels(scene, str(job / "render.exr"))
+    bpy.ops.render.render(write_still=True)
     render_seconds = time.perf_counter() - start
-    np.save(job / "render.npy", pixels)
+    np.save(job / "render.npy", cycles_scene.read_float_pixels(out_path))
     return {"render_seconds": render_seconds}
 
 
