@@ -33,6 +33,9 @@ OFFSET_BITS = 3  # each canonical offset coordinate + 2, in 3 bits
 NEIGHBOR_ID_SHIFT = 12  # 10 bits of neighbor id (608 < 1024)
 PRIMARY_BIT = 22        # set on primary neighbors: the loop tests their threshold
 STACK_BITS = 5          # the descent's next-child index per level (0 .. 2^d) in 5 bits
+# Dimensions whose shader holds the optimal order of every region (2D 8 x 20, 3D 72 x 116
+# entries): no symmetry decode per visit. 4D (384 x 608) maps the canonical row instead.
+REGION_TABLE_DIMENSIONS = (2, 3)
 
 
 def _axes(d: int, line, sep: str = "\n") -> str:
@@ -46,6 +49,11 @@ def _names(d: int, prefix: str) -> str:
 
 def _params(d: int, osl_type: str, prefix: str) -> str:
     return _axes(d, lambda a: f"{osl_type} {prefix}{a}", ", ")
+
+
+def _weighted(terms: list[tuple[str, int]]) -> str:
+    """a + 2 * b + ...: a sum of terms times constant weights."""
+    return " + ".join(name if weight == 1 else f"{weight} * {name}" for name, weight in terms)
 
 
 def _nested(fn: str, items: list[str]) -> str:
@@ -131,17 +139,52 @@ def _tables_osl(d: int) -> str:
              | (int(T.is_primary(n)) << PRIMARY_BIT) for n in canonical]
     worley = [_pack_offset(T.neighbors[n]) for n in T.worley_order]
     children = [w for n in range(T.n_neighbors) for w in _pack_children(T.depth_orders[n])]
-    return "".join([
-        f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n",
+    optimal = [
         "// Optimal order of the canonical region: offsets (3 bits per axis, + 2)\n"
         "// | neighbor id << NEIGHBOR_ID_SHIFT | PRIMARY_FLAG on primary neighbors.\n",
-        _table("int", f"order_{d}d", order),
+        _table("int", f"order_{d}d", order)]
+    if d in REGION_TABLE_DIMENSIONS:
+        optimal += [
+            "// The same order for every region (the canonical row mapped by each region's\n"
+            "// symmetry), rows by rank code and sign bits (query.row): real offsets | canonical\n"
+            "// neighbor id << NEIGHBOR_ID_SHIFT | PRIMARY_FLAG. Read instead of order_Nd: no\n"
+            "// symmetry decode per visit.\n",
+            _table("int", f"region_order_{d}d", _region_rows(d))]
+    return "".join([
+        f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n",
+        *optimal,
         "// Worley's fixed order: real offsets, packed as above.\n",
         _table("int", f"worley_order_{d}d", worley),
         f"// Children of each neighbor id nearest first (canonical region): child ids, 4 bits\n"
         f"// each, {_child_words(d)} int(s) per neighbor.\n",
         _table("int", f"child_order_{d}d", children),
     ])
+
+
+def _rank_code_count(d: int) -> int:
+    return d ** (d - 1)
+
+
+def _region_rows(d: int) -> list[int]:
+    """The optimal order of every region with real offsets, one row per rank code
+    (sum of rank_a * d^a over the first d - 1 axes) and sign bits; rows of codes that
+    are no permutation are zeros (never read)."""
+    T = tables(d)
+    rows = []
+    for code in range(_rank_code_count(d)):
+        ranks = [(code // d ** a) % d for a in range(d - 1)]
+        ranks.append(next((r for r in range(d) if r not in ranks), -1))
+        is_permutation = sorted(ranks) == list(range(d))
+        for signs in range(1 << d):
+            if not is_permutation:
+                rows += [0] * T.n_neighbors
+                continue
+            perm = tuple(ranks.index(k) for k in range(d))  # canonical axis k -> real axis
+            region = T.permutations.index(perm) * (1 << d) + signs
+            rows += [_pack_offset(T.neighbors[n]) | (int(c) << NEIGHBOR_ID_SHIFT)
+                     | (int(T.is_primary(n)) << PRIMARY_BIT)
+                     for n, c in zip(T.optimal_orders[region], T.canonical_order)]
+    return rows
 
 
 def _child_words(d: int) -> int:
@@ -165,6 +208,7 @@ struct Query {{
     {axes4("int sign_{};")}
     {axes4("int rank_{};")}
     {axes4("int flip_{};")}
+    int row;                       // 2D, 3D: start of the region's row in region_order
     // Metric value of the gap from the query to the neighbor slab at offset -2, -1, +1, +2.
     {axes4("float gap_minus2_{};")}
     {axes4("float gap_minus1_{};")}
@@ -286,6 +330,24 @@ def _dimension_osl(d: int) -> str:
     ring_block = " * ".join(["side"] * d)
     ring_strides = {a: "walk.index" + (f" / {' / '.join(['side'] * i)}" if i else "")
                     for i, a in enumerate(AXES[:d])}
+    if d in REGION_TABLE_DIMENSIONS:
+        optimal_entry = f"region_order_{d}d(query.row + walk.position)"
+        decode = _axes(d, lambda a: f"        int offset_{a} = ((entry >> {OFFSET_BITS * AXES.index(a)}) & OFFSET_MASK) - OFFSET_BIAS;")
+        rank_code = _weighted([(f"query.rank_{a}", d ** i) for i, a in enumerate(AXES[:d - 1])])
+        sign_bits = _weighted([(f"query.flip_{a}", 1 << i) for i, a in enumerate(AXES[:d])])
+        frame = (f"    int rank_code = {rank_code};\n"
+                 f"    query.row = (rank_code * {1 << d} + {sign_bits}) * NEIGHBORS_{d}D;")
+    else:
+        optimal_entry = f"order_{d}d(walk.position)"
+        decode = _axes(d, lambda a: f"        int offset_{a} = query.sign_{a} * (((entry >> query.shift_{a}) & OFFSET_MASK) - OFFSET_BIAS);")
+        frame = f"""\
+    if (settings.traversal == TRAVERSAL_WORLEY) {{  // Worley's table holds real offsets
+{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS * AXES.index(a)};")}
+{_axes(d, lambda a: f"        query.sign_{a} = 1;")}
+    }} else {{
+{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS} * query.rank_{a};")}
+{_axes(d, lambda a: f"        query.sign_{a} = query.flip_{a} ? -1 : 1;")}
+    }}"""
     return f"""
 // ---- {d}D ---------------------------------------------------------------------------
 {_metric(d)}{_insert(d)}
@@ -417,9 +479,9 @@ int next_neighbor_{d}d(CellularSettings settings, Query query, Nearest nearest,
 {{
     int worley = settings.traversal == TRAVERSAL_WORLEY;
     while (walk.position < NEIGHBORS_{d}D) {{
-        int entry = worley ? worley_order_{d}d(walk.position) : order_{d}d(walk.position);
+        int entry = worley ? worley_order_{d}d(walk.position) : {optimal_entry};
         walk.position += 1;
-{_axes(d, lambda a: f"        int offset_{a} = query.sign_{a} * (((entry >> query.shift_{a}) & OFFSET_MASK) - OFFSET_BIAS);")}
+{decode}
         if (worley || (entry & PRIMARY_FLAG)) {{
             if (nth_value(settings.n, nearest) <= neighbor_gap_{d}d(settings, query, {_names(d, "offset_")})) {{
                 if (worley)
@@ -530,13 +592,7 @@ Query prepare_query_{d}d(CellularSettings settings, {_params(d, "float", "coord_
 {_axes(d, lambda a: f"    float half_{a} = abs(leaf_local_{a} - 0.5);")}
 {_axes(d, lambda a: f"    query.rank_{a} = " + " + ".join([f"(half_{b} >= half_{a})" for b in AXES[:AXES.index(a)]] + [f"(half_{b} > half_{a})" for b in AXES[AXES.index(a) + 1:d]]) + ";")}
 {_axes(d, lambda a: f"    query.flip_{a} = leaf_local_{a} < 0.5;")}
-    if (settings.traversal == TRAVERSAL_WORLEY) {{  // Worley's table holds real offsets
-{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS * AXES.index(a)};")}
-{_axes(d, lambda a: f"        query.sign_{a} = 1;")}
-    }} else {{
-{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS} * query.rank_{a};")}
-{_axes(d, lambda a: f"        query.sign_{a} = query.flip_{a} ? -1 : 1;")}
-    }}
+{frame}
 {_axes(d, lambda a: f"    query.gap_minus2_{a} = axis_value(settings, (1.0 + leaf_local_{a}) * size);")}
 {_axes(d, lambda a: f"    query.gap_minus1_{a} = axis_value(settings, leaf_local_{a} * size);")}
 {_axes(d, lambda a: f"    query.gap_plus1_{a} = axis_value(settings, (1.0 - leaf_local_{a}) * size);")}

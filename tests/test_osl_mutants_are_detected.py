@@ -13,13 +13,17 @@ from test_osl_agrees_with_reference import random_queries
 
 MUTANTS = {
     "hash constant": ("1013904223", "1013904225"),
-    "order table entry": ("4194323, 4202522, 65563, 4206602, 61451,",
-                          "4194323, 4202522, 65563, 4206602, 4206602,"),
+    # the canonical region's row of the per-region order (2D reads region_order_2d)
+    "order table entry": ("int region_order_2d(int i)\n{\n    int table[160] = {\n"
+                          "        4194323, 4202522, 65563, 4206602, 61451,",
+                          "int region_order_2d(int i)\n{\n    int table[160] = {\n"
+                          "        4194323, 4202522, 65563, 4206602, 4206602,"),
     "stop condition": (
         "if (nth_value(settings.n, nearest) <= neighbor_gap_2d(settings, query, offset_x, offset_y)) {",
         "if (nth_value(settings.n, nearest) <= 2.0 * neighbor_gap_2d(settings, query, offset_x, offset_y)) {"),
-    # the symmetry that maps the canonical order onto the query's region, without a table
-    "symmetry sign": ("query.sign_x = query.flip_x ? -1 : 1;", "query.sign_x = 1;"),
+    # the query's region: which row of the per-region order it reads
+    "region row": ("query.row = (rank_code * 4 + query.flip_x + 2 * query.flip_y)",
+                   "query.row = (rank_code * 4 + query.flip_y + 2 * query.flip_x)"),
     # the unrolled insertion into the n best (slot 1 compared with the wrong slot)
     "insertion": ("    if (n > 1) {\n        if (value >= nearest.value_0) {",
                   "    if (n > 1) {\n        if (value >= nearest.value_1) {"),
