@@ -6,6 +6,6 @@ render in a fresh bpy process), ``encoding`` (what goes in and comes out, as arr
 ``cache`` (reference results on disk, computed in parallel).
 """
 from probe.cache import REFERENCE_CACHE, compare_all  # noqa: F401
-from probe.compare import Comparison, compare, reference_outputs, reference_settings  # noqa: F401
-from probe.encoding import DEFAULTS, SELECTOR_OSL, SETTINGS, settings_of  # noqa: F401
+from probe.compare import Comparison, compare, reference_outputs, reference_settings, tie_queries  # noqa: F401
+from probe.encoding import DEFAULTS, SELECTOR_OSL, SENTINELS, SETTINGS, settings_of  # noqa: F401
 from probe.runner import SHADER_PATH, ProbeResult, probe  # noqa: F401
