@@ -27,6 +27,7 @@ import sys
 import time
 from pathlib import Path
 
+import bpy
 import numpy as np
 
 import addon
@@ -53,11 +54,13 @@ def render_cases(job_dir: str) -> dict:
     probe_scene._tiles_object(scene, lay, faces, [material for material, _ in built], len(GROUPS))
     cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
                               location=(lay["width"] / 2, lay["height"] / 2, 10.0))
+    exr = str(job / "render.exr")
+    cycles_scene.float_exr_output(scene, exr)
     start = time.perf_counter()
     with _output_to(job / PRINTED_DURING_RENDER):
-        pixels = cycles_scene.render_float_pixels(scene, str(job / "render.exr"))
+        bpy.ops.render.render(write_still=True, scene=scene.name)
     render_seconds = time.perf_counter() - start
-    np.save(job / "render.npy", pixels)
+    np.save(job / "render.npy", cycles_scene.read_float_pixels(exr))
     return {"render_seconds": render_seconds, "layout": lay,
             "typed_read_back": [typed for _, typed in built],
             "printed": (job / PRINTED_DURING_RENDER).read_text(errors="replace")}
