@@ -199,12 +199,16 @@ def frame_records(out: Path, stem: str, since: float = 0.0) -> list[dict]:
 
 
 def print_timings(records: list[dict], wall: float, engine_name: str):
-    seconds = [r["seconds"] for r in records if r.get("outcome") == "done"]
-    if not seconds:
+    done = [r for r in records if r.get("outcome") == "done"]
+    if not done:
         return
+    seconds = [r["seconds"] for r in done]
+    cpu = [r["cpu_seconds"] for r in done if "cpu_seconds" in r]
     print(f"timing ({engine_name}): {len(seconds)} frames in {wall:.1f} s wall; per frame "
           f"median {statistics.median(seconds):.1f} s, min {min(seconds):.1f}, "
-          f"max {max(seconds):.1f}", flush=True)
+          f"max {max(seconds):.1f}" + (f"; CPU time per frame median "
+                                       f"{statistics.median(cpu):.1f} s" if cpu else ""),
+          flush=True)
 
 
 def contact_sheet(out: Path, stem: str, frames: list[int]) -> Path:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import signal
 import socket
 import subprocess
@@ -110,6 +111,9 @@ def render_frame(blend: str, out: str, stem: str, threads: str, renderer: str,
             threading.Timer(KILL_AFTER_SECONDS, kill_attempt, (process, number)).start()
     status = process.wait()
     record["seconds"] = round(time.monotonic() - start, 3)
+    # CPU time of the renderer: steady on a shared machine, where wall time is not.
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    record["cpu_seconds"] = round(usage.ru_utime + usage.ru_stime, 3)
     try:
         publish(partial, final)
         record["outcome"] = "done"

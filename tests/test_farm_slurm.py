@@ -73,10 +73,11 @@ def runs(tmp_path_factory) -> dict:
 def write_timings(results: dict):
     table = {}
     for (engine, scene), run in ((k, v) for k, v in results.items() if isinstance(k, tuple)):
-        seconds = [r["seconds"] for r in run["records"] if r["outcome"] == "done"]
-        table[f"{engine} {scene}"] = {"frames": len(seconds), "wall_s": round(run["wall"], 1),
-                                      "median_frame_s": round(statistics.median(seconds), 2)
-                                      if seconds else None}
+        done = [r for r in run["records"] if r["outcome"] == "done"]
+        table[f"{engine} {scene}"] = {
+            "frames": len(done), "wall_s": round(run["wall"], 1),
+            **{f"median_frame_{key}": round(statistics.median(r[key] for r in done), 2)
+               for key in ("seconds", "cpu_seconds") if done}}
     TIMINGS.parent.mkdir(parents=True, exist_ok=True)
     TIMINGS.write_text(json.dumps(table, indent=1))
 
