@@ -21,8 +21,14 @@ test: venv check package
 	$(PY) -m pytest tests
 	$(PY45) -m pytest tests -m bpy45
 
+# The exactness tests of make test with 10^5 queries per case (10^4 per OSL combination);
+# prints the README table from tests/out/exhaustive/. CELLULAR_EXHAUSTIVE_QUERIES=N sizes it.
 test-exhaustive: venv
-	CELLULAR_EXHAUSTIVE=1 $(PY) -m pytest tests -m exhaustive
+	rm -rf tests/out/exhaustive
+	start=$$(date +%s); CELLULAR_EXHAUSTIVE=1 $(PY) -m pytest tests/test_reference_exact.py \
+	  tests/test_osl_agrees_with_reference.py -m "exhaustive or not exhaustive" --durations=5; \
+	status=$$?; $(PY) -m generator.stats tests/out/exhaustive; \
+	echo "wall time $$(( $$(date +%s) - start )) s"; exit $$status
 
 render: venv
 	$(PY) renders/render.py $(ARGS)

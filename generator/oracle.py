@@ -1,93 +1,163 @@
 """Brute force: every leaf whose box could hold one of the n nearest points.
 
-Independent of the traversal tables and orders; it shares only the grid's definition
-(splits, feature points) with the reference. For each query an upper bound U on F_n
-comes from n actual points (one leaf per level-0 cell of the 3^d block around q); a
-level-0 cell in ring r lies at Chebyshev distance >= r - 1 + m0 from q, so the rings
-with r - 1 + m0 < U hold every candidate. Those cells are expanded to their leaves,
-keeping only boxes nearer than U, and the n smallest distances are taken.
+Independent of the traversal tables, orders, thresholds and ring search; it shares only
+the grid's definition (splits, feature points, box values in ``kernels``) with the
+reference. For each query:
+1. an upper bound U on F_n: the n-th smallest value of n actual points, one leaf in
+   each level-0 cell of the 3^d block around q;
+2. every level-0 cell whose box value is <= U (the box of any nearer point is nearer
+   still), enumerated over the block of Chebyshev radius floor(distance(U)) + 2 axis by
+   axis, a block of cells dropped once its gaps on the axes chosen so far exceed U;
+3. those cells, nearest box first, expanded depth first to their leaves, dropping
+   boxes farther than the n-th smallest point value found so far (at most U);
+4. the n smallest point values of all those leaves, sorted.
+``visits`` counts the leaves whose box is nearer than the true F_n: any exact method
+must compute their points.
 """
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
+from numba import njit
 
-from .reference import EUCLIDEAN, Grid, Metric, Search, Settings, n_searched
-
-
-def _first_leaf(grid: Grid, cells: np.ndarray):
-    """A leaf inside each level-0 cell: follow child 0 until the cell does not split."""
-    level = np.zeros(len(cells), dtype=np.int64)
-    cells = cells.copy()
-    pending = np.arange(len(cells))
-    for k in range(grid.depth):
-        split = grid.splits(cells[pending], k)
-        pending = pending[split]
-        cells[pending] *= 2
-        level[pending] += 1
-    return cells, level
+from . import kernels
+from .kernels import MAX_D, box_value, point_value, splits
+from .reference import CHEBYSHEV, EUCLIDEAN, MANHATTAN, Settings, n_searched
 
 
-def _block(d: int, r: int) -> np.ndarray:
-    return np.array(list(itertools.product(range(-r, r + 1), repeat=d)), dtype=np.int64)
+@njit(cache=True)
+def _upper_bound(P, q, c0):
+    """The n-th smallest point value over one leaf (child 0 down) per cell of the 3^d block."""
+    values = np.empty(3 ** P.d)
+    x = np.zeros(MAX_D, np.int64)
+    for b in range(3 ** P.d):
+        for k in range(P.d):
+            x[k] = c0[k] + (b // 3 ** k) % 3 - 1
+        level = 0
+        while splits(P, x, level):
+            x[:P.d] *= 2
+            level += 1
+        values[b] = point_value(P, q, x, level)
+    return np.sort(values)[P.n - 1]
 
 
-def brute_force(q: np.ndarray, s: Settings, chunk: int = 2048):
+@njit(cache=True)
+def _level0_cells(P, q, c0, radius, bound):
+    """Level-0 cells (c, d) within Chebyshev radius of c0 whose box value is <= bound."""
+    d = P.d
+    found = np.empty((64, d), np.int64)
+    count = 0
+    x = np.zeros(MAX_D, np.int64)
+    gaps = np.zeros(MAX_D + 1)  # gaps[k]: value of the gaps on axes k..d-1
+    k = d - 1
+    x[k] = c0[k] - radius - 1
+    while k < d:
+        x[k] += 1
+        if x[k] > c0[k] + radius:
+            k += 1
+            continue
+        gap = kernels.axis_gap(q[k], float(x[k]), 1.0)
+        gaps[k] = kernels.combine(P, gaps[k + 1], kernels.term(P, gap))
+        if gaps[k] > bound:
+            continue
+        if k > 0:
+            k -= 1
+            x[k] = c0[k] - radius - 1
+            continue
+        if count == len(found):
+            found = np.concatenate((found, np.empty_like(found)))
+        found[count] = x[:d]
+        count += 1
+    return found[:count]
+
+
+@njit(cache=True)
+def _one(P, q, best, best_cells, best_levels):
+    d = P.d
+    c0 = np.floor(q).astype(np.int64)
+    bound = _upper_bound(P, q, c0)
+    if P.metric == EUCLIDEAN:
+        reach = np.sqrt(bound)
+    elif P.metric == MANHATTAN or P.metric == CHEBYSHEV:
+        reach = bound
+    else:
+        reach = bound ** (1.0 / P.p)
+    cells = _level0_cells(P, q, c0, int(np.floor(reach)) + 2, bound)
+    # nearest level-0 cells first, so that the running bound shrinks early
+    boxes = np.empty(len(cells))
+    x = np.zeros(MAX_D, np.int64)
+    for i in range(len(cells)):
+        x[:d] = cells[i]
+        boxes[i] = box_value(P, q, x, 0)
+    cells = cells[np.argsort(boxes)[::-1]].copy()
+    stack, stack_levels, top = cells, np.zeros(len(cells), np.int64), len(cells)
+    nearest = np.full(P.n, bound)  # the n smallest point values so far, ascending
+    leaves = np.empty((64, d), np.int64)
+    leaf_levels = np.empty(64, np.int64)
+    leaf_boxes = np.empty(64)
+    leaf_values = np.empty(64)
+    count = 0
+    child_boxes = np.empty(1 << d)
+    while top > 0:
+        top -= 1
+        x[:d] = stack[top]
+        level = stack_levels[top]
+        box = box_value(P, q, x, level)
+        if box > nearest[P.n - 1]:
+            continue
+        if splits(P, x, level):  # push the children, the nearest last (popped first)
+            while top + (1 << d) > len(stack):
+                stack = np.concatenate((stack, np.empty_like(stack)))
+                stack_levels = np.concatenate((stack_levels, np.empty_like(stack_levels)))
+            parent = x.copy()
+            for c in range(1 << d):
+                for k in range(d):
+                    x[k] = 2 * parent[k] + ((c >> k) & 1)
+                child_boxes[c] = box_value(P, q, x, level + 1)
+            for c in np.argsort(child_boxes)[::-1]:
+                for k in range(d):
+                    stack[top, k] = 2 * parent[k] + ((c >> k) & 1)
+                stack_levels[top] = level + 1
+                top += 1
+            continue
+        if count == len(leaves):
+            leaves = np.concatenate((leaves, np.empty_like(leaves)))
+            leaf_levels = np.concatenate((leaf_levels, np.empty_like(leaf_levels)))
+            leaf_boxes = np.concatenate((leaf_boxes, np.empty_like(leaf_boxes)))
+            leaf_values = np.concatenate((leaf_values, np.empty_like(leaf_values)))
+        value = point_value(P, q, x, level)
+        leaves[count] = x[:d]
+        leaf_levels[count] = level
+        leaf_boxes[count] = box
+        leaf_values[count] = value
+        count += 1
+        j = P.n - 1
+        if value < nearest[j]:
+            while j > 0 and nearest[j - 1] > value:
+                nearest[j] = nearest[j - 1]
+                j -= 1
+            nearest[j] = value
+    order = np.argsort(leaf_values[:count], kind="mergesort")[:P.n]
+    for j in range(P.n):
+        best[j] = leaf_values[order[j]]
+        best_cells[j] = leaves[order[j]]
+        best_levels[j] = leaf_levels[order[j]]
+    return np.sum(leaf_boxes[:count] < best[P.n - 1])
+
+
+@njit(cache=True, nogil=True)
+def _all(P, qs, best, cells, levels, visits):
+    for i in range(qs.shape[0]):
+        visits[i] = _one(P, qs[i], best[i], cells[i], levels[i])
+
+
+def brute_force(q: np.ndarray, s: Settings):
     """(best metric values (m, n), cells (m, n, d), levels (m, n), oracle visits (m,))."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
     m, d = q.shape
     n = n_searched(s.feature)
-    grid, metric = Grid(s), Metric(s.metric, s.exponent)
     best = np.empty((m, n))
-    best_cells = np.empty((m, n, d), dtype=np.int64)
-    best_levels = np.empty((m, n), dtype=np.int64)
-    visits = np.empty(m, dtype=np.int64)
-    for start in range(0, m, chunk):
-        sl = slice(start, min(start + chunk, m))
-        best[sl], best_cells[sl], best_levels[sl], visits[sl] = _chunk(q[sl], n, grid, metric)
-    return best, best_cells, best_levels, visits
-
-
-def _chunk(q, n, grid: Grid, metric: Metric):
-    m, d = q.shape
-    helper = Search(q, n, grid, metric)  # for its box distance only
-    c0 = np.floor(q).astype(np.int64)
-    near = _block(d, 1)
-    qi = np.repeat(np.arange(m), len(near))
-    cells, level = _first_leaf(grid, (c0[:, None, :] + near[None]).reshape(-1, d))
-    value = metric.value(grid.points(cells, level) - q[qi]).reshape(m, len(near))
-    upper = np.sort(value, axis=1)[:, n - 1]
-    u0 = q - c0
-    m0 = np.minimum(u0, 1.0 - u0).min(axis=1)
-    # rings r with lower bound r - 1 + m0 below U; metric >= Chebyshev
-    cheb_upper = metric.distance(upper) if metric.code != EUCLIDEAN else np.sqrt(upper)
-    radius = int(np.max(np.floor(cheb_upper + 1.0 - m0))) if m else 0
-    offsets = _block(d, max(radius, 1))
-    qi = np.repeat(np.arange(m), len(offsets))
-    cells = (c0[:, None, :] + offsets[None]).reshape(-1, d)
-    level = np.zeros(len(cells), dtype=np.int64)
-    leaf_q, leaf_cells, leaf_level, leaf_box = [], [], [], []
-    while len(qi):
-        box = helper.box_value(qi, cells, level)
-        keep = box < upper[qi]
-        qi, cells, level, box = qi[keep], cells[keep], level[keep], box[keep]
-        split = grid.splits(cells, level)
-        leaf_q.append(qi[~split]); leaf_cells.append(cells[~split])
-        leaf_level.append(level[~split]); leaf_box.append(box[~split])
-        qi, cells, level = qi[split], cells[split], level[split]
-        kids = np.array(list(itertools.product((0, 1), repeat=d)), dtype=np.int64)
-        qi = np.repeat(qi, len(kids))
-        cells = (2 * cells[:, None, :] + kids[None]).reshape(-1, d)
-        level = np.repeat(level + 1, len(kids))
-    qi = np.concatenate(leaf_q)
-    cells = np.concatenate(leaf_cells)
-    level = np.concatenate(leaf_level)
-    box = np.concatenate(leaf_box)
-    value = metric.value(grid.points(cells, level) - q[qi])
-    order = np.lexsort((value, qi))
-    qi, cells, level, value, box = qi[order], cells[order], level[order], value[order], box[order]
-    first = np.searchsorted(qi, np.arange(m))
-    take = first[:, None] + np.arange(n)[None]
-    fn = value[take[:, -1]]
-    visits = np.bincount(qi[box < fn[qi]], minlength=m)
-    return value[take], cells[take], level[take], visits
+    cells = np.empty((m, n, d), np.int64)
+    levels = np.empty((m, n), np.int64)
+    visits = np.empty(m, np.int64)
+    kernels.in_threads(_all, kernels.params(s, n), q, outputs=(best, cells, levels, visits))
+    return best, cells, levels, visits

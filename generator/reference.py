@@ -1,16 +1,19 @@
-"""The reference model: exact F1-F4 on the uniform and adaptive grids, vectorised over queries.
+"""The reference model: exact F1-F4 on the uniform and adaptive grids, one query at a time.
 
 It follows, step for step, the traversal the OSL shader runs (so it also counts the cells
 whose feature point is computed), and uses the same tables (``tables``) and hashes
-(``hashes``). The settings are sanitised exactly as in the shader (``sanitize``).
+(``hashes``, compiled by ``kernels``). The settings are sanitised exactly as in the
+shader (``sanitize``). The traversal is compiled with numba (``kernels`` explains the
+cache); each function below mirrors the OSL function of the same name.
 
 Traversal of one query q (in cell units, q = Vector * Scale):
 1. Locate the leaf (cell c, level l) that holds q: descend while the cell splits.
 2. Visit the own leaf, then the level-l neighbors, either in the *optimal order* of
    q's region (stop before a primary neighbor once F_n <= its threshold) or in
-   *Worley's* fixed order (skip a cell once F_n <= the Chebyshev distance to its box).
-   A neighbor whose ancestor is a coarser leaf contributes that leaf's point (once: a
-   point already among the n best is not inserted again); a neighbor that splits is
+   *Worley's* fixed order (skip a neighbor once F_n <= the metric value of its box:
+   per-axis gaps 0 for offset 0, |o| - 1 + u for o < 0, o - u for o > 0, times the leaf
+   size). A neighbor whose ancestor is a coarser leaf contributes that leaf's point (once:
+   a point already among the n best is not inserted again); a neighbor that splits is
    searched depth first, children in depth order, skipping boxes farther than F_n.
 3. Exactness: if F_n exceeds the Chebyshev distance to everything outside the radius-2
    neighborhood (the 2^d corners and ring 3), search level-0 cells ring by ring (with the
@@ -23,21 +26,21 @@ Minkowski), and thresholds are converted to it, so the loop needs no roots.
 """
 from __future__ import annotations
 
-import itertools
-import math
-from dataclasses import field, make_dataclass, replace
-from functools import lru_cache
+from dataclasses import dataclass, field, make_dataclass, replace
 
 import numpy as np
+from numba import njit
 
-from . import hashes
+from . import kernels
+from .kernels import (MAX_D, box_value, from_chebyshev, insert, point_value, splits,
+                      level_size)
 from .tables import tables
 
 from addon import vocabulary as vocab
 from addon.vocabulary import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH  # noqa: F401 (re-exported)
 
-EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = (vocab.DISTANCE.code(name) for name in (
-    "EUCLIDEAN", "MANHATTAN", "CHEBYCHEV", "MINKOWSKI"))
+EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = (kernels.EUCLIDEAN, kernels.MANHATTAN,
+                                              kernels.CHEBYSHEV, kernels.MINKOWSKI)
 F2_MINUS_F1 = vocab.FEATURE.code("F2_F1")
 ADAPTIVE = vocab.GRID.code("ADAPTIVE")
 WORLEY = vocab.TRAVERSAL.code("WORLEY")
@@ -83,29 +86,15 @@ def query_points(vectors, w, s: Settings) -> np.ndarray:
 
 
 class Metric:
-    """Distances in metric-value form, and conversions of Chebyshev bounds to it."""
+    """Distances of difference vectors in a metric, and metric values back to distances."""
 
     def __init__(self, code: int, exponent: float):
-        self.code, self.p = code, exponent  # code: the Metric setting
+        self.code, self.p = code, float(exponent)  # code: the Metric setting
 
     def value(self, diff: np.ndarray) -> np.ndarray:
-        a = np.abs(diff)
-        if self.code == EUCLIDEAN:
-            return (a * a).sum(axis=-1)
-        if self.code == MANHATTAN:
-            return a.sum(axis=-1)
-        if self.code == CHEBYSHEV:
-            return a.max(axis=-1)
-        return (a ** self.p).sum(axis=-1)
-
-    def from_chebyshev(self, t):
-        """A lower bound, in metric-value form, for points at Chebyshev distance >= t."""
-        t = np.maximum(t, 0.0)
-        if self.code == EUCLIDEAN:
-            return t * t
-        if self.code == MINKOWSKI:
-            return t ** self.p
-        return t
+        diff = np.asarray(diff, dtype=np.float64)
+        flat = np.ascontiguousarray(diff.reshape(-1, diff.shape[-1]))
+        return kernels.metric_values(flat, self.code, self.p).reshape(diff.shape[:-1])
 
     def distance(self, value):
         if self.code == EUCLIDEAN:
@@ -114,281 +103,252 @@ class Metric:
             return value ** (1.0 / self.p)
         return value
 
-    def ring_limit(self, d: int) -> int:
-        """Rings of level-0 cells the exactness search may need (see module doc)."""
-        p = {EUCLIDEAN: 2.0, MANHATTAN: 1.0, CHEBYSHEV: math.inf}.get(self.code, self.p)
-        return int(math.floor(2.0 * d ** (1.0 / p))) + 2
 
-
-class Grid:
-    """Leaves, split decisions and feature points of the (adaptive) grid."""
-
-    def __init__(self, s: Settings):
-        self.s = s
-        self.d = s.dimensions
-        self.hash_name = vocab.HASH.by_code(s.hash).identifier  # a key of hashes.HASHES
-        self.depth = s.max_depth if s.grid == 1 else 0
-        self.inv_scale = 1.0 / s.scale if s.scale != 0.0 else 0.0
-
-    def splits(self, cells: np.ndarray, level: np.ndarray) -> np.ndarray:
-        """Whether cells (m, d) at levels (m,) split into 2^d children."""
-        level = np.broadcast_to(np.asarray(level), cells.shape[:1])
-        out = level < self.depth
-        if not out.any():
-            return out
-        h = hashes.cell_units(self.hash_name, list(cells.T), level, self.s.seed, hashes.SALT_SPLIT)[0]
-        size = np.ldexp(1.0, -level)
-        centre = (cells + 0.5) * size[:, None] * self.inv_scale
-        g = np.array(self.s.density_gradient, dtype=np.float64)[: min(self.d, 3)]
-        density = np.clip(self.s.density_offset + centre[:, : len(g)] @ g, 0.0, 1.0)
-        return out & (h < self.s.split_probability * density)
-
-    def points(self, cells: np.ndarray, level: np.ndarray) -> np.ndarray:
-        """Feature points (m, d), in level-0 cell units, of leaves (cells, level)."""
-        h = np.stack(hashes.cell_units(self.hash_name, list(cells.T), level, self.s.seed,
-                                       hashes.SALT_POINT)[: self.d], axis=1)
-        size = np.ldexp(1.0, -np.asarray(level))
-        return (cells + 0.5 + self.s.randomness * (h - 0.5)) * np.reshape(size, (-1, 1))
-
-    def locate(self, q: np.ndarray):
-        """Leaf (cells, levels) containing each query point."""
-        level = np.zeros(len(q), dtype=np.int64)
-        cells = np.floor(q).astype(np.int64)
-        pending = np.arange(len(q))
-        for k in range(self.depth):
-            split = self.splits(cells[pending], k)
-            pending = pending[split]
-            if not len(pending):
-                break
-            level[pending] = k + 1
-            cells[pending] = np.floor(np.ldexp(q[pending], k + 1)).astype(np.int64)
-        return cells, level
-
-
+@dataclass
 class Search:
     """The n best (metric value, leaf) per query, with visit counts."""
-
-    def __init__(self, q: np.ndarray, n: int, grid: Grid, metric: Metric):
-        m = len(q)
-        self.q, self.n, self.grid, self.metric = q, n, grid, metric
-        self.best = np.full((m, n), np.inf)
-        self.cells = np.zeros((m, n, q.shape[1]), dtype=np.int64)
-        self.levels = np.full((m, n), -1, dtype=np.int64)
-        self.visits = np.zeros(m, dtype=np.int64)
+    best: np.ndarray     # (m, n) metric values, ascending
+    cells: np.ndarray    # (m, n, d) leaf cells
+    levels: np.ndarray   # (m, n) leaf levels (-1: none)
+    visits: np.ndarray   # (m,) cells whose feature point was computed
+    params: kernels.Params
 
     @property
     def fn(self) -> np.ndarray:
         return self.best[:, -1]
 
-    def candidate(self, idx: np.ndarray, cells: np.ndarray, level: np.ndarray) -> None:
-        """Consider the points of leaves (cells, level) for queries idx."""
-        if not len(idx):
-            return
-        level = np.broadcast_to(np.asarray(level), idx.shape)
-        self.visits[idx] += 1
-        value = self.metric.value(self.grid.points(cells, level) - self.q[idx])
-        better = value < self.best[idx, -1]
-        idx, cells, level, value = idx[better], cells[better], level[better], value[better]
-        # a coarse leaf reached through several neighbors is inserted once
-        same = (self.levels[idx] == level[:, None]) & (self.cells[idx] == cells[:, None, :]).all(-1)
-        fresh = ~same.any(axis=1)
-        idx, cells, level, value = idx[fresh], cells[fresh], level[fresh], value[fresh]
-        slot = (self.best[idx] <= value[:, None]).sum(axis=1)  # after equal values
-        for j in range(self.n - 1, 0, -1):
-            move = slot < j
-            rows = idx[move]
-            self.best[rows, j] = self.best[rows, j - 1]
-            self.cells[rows, j] = self.cells[rows, j - 1]
-            self.levels[rows, j] = self.levels[rows, j - 1]
-        self.best[idx, slot] = value
-        self.cells[idx, slot] = cells
-        self.levels[idx, slot] = level
 
-    def box_value(self, idx, cells, level) -> np.ndarray:
-        """Metric value of the distance from q to the boxes of cells at level."""
-        size = np.ldexp(1.0, -np.asarray(level)).reshape(-1, 1)
-        lo = cells * size
-        q = self.q[idx]
-        gap = np.maximum(np.maximum(lo - q, q - (lo + size)), 0.0)
-        return self.metric.value(gap)
+# ------------------------------------------------------------- one query, compiled ------
 
-    def visit_cell(self, idx, cells, level, child_bits) -> None:
-        """Cell (cells, level) whose ancestors all split: its leaf, or its subtree.
-
-        child_bits (m, 2^d, d): the real child offsets in visiting order per query."""
-        if not len(idx):
-            return
-        split = self.grid.splits(cells, level)
-        self.candidate(idx[~split], cells[~split], level[~split])
-        if not split.any():
-            return
-        idx, cells, level, child_bits = idx[split], cells[split], level[split], child_bits[split]
-        for c in range(child_bits.shape[1]):
-            child = 2 * cells + child_bits[:, c]
-            near = self.box_value(idx, child, level + 1) < self.best[idx, -1]
-            self.visit_cell(idx[near], child[near], level[near] + 1, child_bits[near])
-
-    def visit_neighbor(self, idx, cells, level, child_bits) -> None:
-        """Neighbor cells at the query's leaf level: a coarser leaf, a leaf or a subtree."""
-        pending = np.ones(len(idx), dtype=bool)
-        for k in range(int(level.max(initial=0))):
-            rows = np.nonzero(pending & (level > k))[0]
-            if not len(rows):
-                break
-            ancestor = cells[rows] >> (level[rows] - k)[:, None]
-            leaf = ~self.grid.splits(ancestor, k)
-            self.candidate(idx[rows[leaf]], ancestor[leaf], k)
-            pending[rows[leaf]] = False
-        self.visit_cell(idx[pending], cells[pending], level[pending], child_bits[pending])
+@njit(cache=True)
+def _candidate(P, q, x, level, B):
+    """Compute the point of leaf (x, level) and insert it among the n best."""
+    best, best_cells, best_levels, visits = B
+    visits[0] += 1
+    insert(best, best_cells, best_levels, point_value(P, q, x, level), x, level, P.d)
 
 
-def _canonical_frame(u: np.ndarray):
-    """Per query: perm (m, d), signs (m, d) and a (m, d) = |u - 1/2| by canonical axis."""
-    w = u - 0.5
-    perm = np.argsort(-np.abs(w), axis=1, kind="stable")
-    signs = np.where(w < 0, -1, 1)
-    a = np.take_along_axis(np.abs(w), perm, axis=1)
-    return perm, signs, a
+@njit(cache=True)
+def _child_bit(c, k, frame):
+    """Bit on real axis k of canonical child c: the canonical axis of k, maybe flipped."""
+    canonical_axis, flip = frame[0, k], frame[1, k]
+    return ((c >> canonical_axis) & 1) ^ flip
 
 
-def _to_real(offsets_can: np.ndarray, perm, signs) -> np.ndarray:
-    """Canonical offsets (d,) or (m, d) to real offsets (m, d) per query."""
-    m, d = perm.shape
-    o = np.broadcast_to(offsets_can, (m, d))
-    real = np.zeros((m, d), dtype=np.int64)
-    rows = np.arange(m)
-    for k in range(d):
-        axis = perm[:, k]
-        real[rows, axis] = signs[rows, axis] * o[:, k]
-    return real
-
-
-def _child_bits(order: np.ndarray, perm, signs) -> np.ndarray:
-    """Canonical child indices in visiting order -> real child bit offsets (m, 2^d, d)."""
-    d = perm.shape[1]
-    bits = (np.asarray(order)[:, None] >> np.arange(d)[None]) & 1       # (2^d, d) canonical
-    sign_can = np.take_along_axis(signs, perm, axis=1)[:, None, :]       # (m, 1, d)
-    real_can = np.where(sign_can > 0, bits[None], 1 - bits[None])        # by canonical axis
-    inverse = np.argsort(perm, axis=1)[:, None, :]                       # real axis -> k
-    return np.take_along_axis(real_can, np.broadcast_to(inverse, real_can.shape), axis=2)
-
-
-def _no_children(m: int, d: int) -> np.ndarray:
-    return np.zeros((m, 0, d), dtype=np.int64)
-
-
-def _identity_child_bits(m: int, d: int) -> np.ndarray:
-    bits = np.array([[(c >> k) & 1 for k in range(d)] for c in range(1 << d)], dtype=np.int64)
-    return np.broadcast_to(bits, (m, 1 << d, d))
-
-
-def _neighborhood_optimal(search: Search, cells, level, u):
-    T = tables(search.q.shape[1])
-    perm, signs, a = _canonical_frame(u)
-    size = np.ldexp(1.0, -level)
-    active = np.arange(len(cells))
-    for nid in T.canonical_order:
-        o = T.neighbors[nid]
-        if T.is_primary(nid):
-            k = int(np.nonzero(o)[0][0])
-            ring = abs(int(o[k]))
-            t = ring - 0.5 + (a[active, k] if o[k] < 0 else -a[active, k])
-            keep = search.fn[active] > search.metric.from_chebyshev(t * size[active])
-            active = active[keep]
-            if not len(active):
-                break
-        real = _to_real(o, perm[active], signs[active])
-        bits = (_child_bits(T.depth_orders[nid], perm[active], signs[active])
-                if search.grid.depth else _no_children(len(active), len(o)))
-        search.visit_neighbor(active, cells[active] + real, level[active], bits)
-    return a
-
-
-def _neighborhood_worley(search: Search, cells, level, u):
-    T = tables(search.q.shape[1])
-    size = np.ldexp(1.0, -level)
-    everyone = np.arange(len(cells))
-    for nid in T.worley_order:
-        o = T.neighbors[nid]
-        gap = np.where(o > 0, o - u, np.where(o < 0, u - o - 1, 0.0)).max(axis=1)
-        bound = search.metric.from_chebyshev(gap * size)
-        idx = everyone[search.fn > bound]
-        bits = _identity_child_bits(len(idx), len(o))
-        search.visit_neighbor(idx, cells[idx] + o, level[idx], bits)
-    return _canonical_frame(u)[2]
-
-
-@lru_cache(maxsize=None)
-def _ring_offsets(d: int, r: int) -> np.ndarray:
-    """Offsets of Chebyshev norm r, in the OSL's loop order (axis 0 fastest)."""
-    block = (tuple(reversed(o)) for o in itertools.product(range(-r, r + 1), repeat=d))
-    return np.array([o for o in block if max(abs(c) for c in o) == r],
-                    dtype=np.int64).reshape(-1, d)
-
-
-def _extend(search: Search, level, a) -> None:
-    """Exactness search over rings of level-0 cells (module doc, step 3)."""
-    d = search.q.shape[1]
-    size = np.ldexp(1.0, -level)
-    outside = np.minimum(1.5 - a[:, -1], 2.5 - a[:, 0]) * size
-    idx = np.nonzero(search.fn > search.metric.from_chebyshev(outside))[0]
-    if not len(idx):
+@njit(cache=True)
+def _visit_cell(P, q, x, level, child_order, frame, B, path, next_child):
+    """Cell (x, level) whose ancestors all split: its leaf, or its subtree depth first.
+    Children in child_order (canonical child ids, mapped by frame), boxes farther than
+    F_n skipped. path and next_child are the explicit stack, as in the OSL."""
+    if not splits(P, x, level):
+        _candidate(P, q, x, level, B)
         return
-    q = search.q[idx]
-    c0 = np.floor(q).astype(np.int64)
-    u0 = q - c0
-    m0 = np.minimum(u0, 1.0 - u0).min(axis=1)
-    visited_here = level[idx] == 0  # their radius-2 neighborhood was level-0 cells
-    for r in range(search.metric.ring_limit(d) + 1):
-        if r >= 1:
-            keep = search.fn[idx] > search.metric.from_chebyshev(r - 1 + m0)
-            idx, c0, m0, visited_here = idx[keep], c0[keep], m0[keep], visited_here[keep]
-        if not len(idx):
+    best = B[0]
+    path[0, :] = x
+    next_child[0] = 0
+    top = 0
+    while top >= 0:
+        j = next_child[top]
+        if j == len(child_order):  # subtree done: back to the parent
+            top -= 1
+            continue
+        next_child[top] = j + 1
+        child = path[top + 1]
+        for k in range(P.d):
+            child[k] = 2 * path[top, k] + _child_bit(child_order[j], k, frame)
+        lev = level + top + 1
+        if box_value(P, q, child, lev) >= best[P.n - 1]:
+            continue
+        if splits(P, child, lev):
+            top += 1
+            next_child[top] = 0
+        else:
+            _candidate(P, q, child, lev, B)
+
+
+@njit(cache=True)
+def _visit_neighbor(P, q, x, level, child_order, frame, B, path, next_child, ancestor):
+    """Neighbor x at the query's leaf level: a coarser leaf, a leaf, or a subtree."""
+    for k in range(level):
+        for i in range(P.d):
+            ancestor[i] = x[i] >> (level - k)
+        if not splits(P, ancestor, k):
+            _candidate(P, q, ancestor, k, B)
             return
-        ring = _ring_offsets(d, r)
-        # cells farther than F_n now stay farther (F_n only shrinks): filter them at once
-        cells = c0[:, None, :] + ring[None]
-        box = search.box_value(np.repeat(idx, len(ring)), cells.reshape(-1, d),
-                               np.zeros(len(idx) * len(ring), np.int64)).reshape(len(idx), -1)
-        needed = box < search.fn[idx][:, None]
-        inner = (np.abs(ring).max(axis=1) <= 2) & ~(np.abs(ring) == 2).all(axis=1)
-        needed &= ~(visited_here[:, None] & inner[None])
-        for j in np.nonzero(needed.any(axis=0))[0]:
-            todo = needed[:, j] & (box[:, j] < search.fn[idx])
-            rows = np.nonzero(todo)[0]
-            search.visit_cell(idx[rows], cells[rows, j], np.zeros(len(rows), np.int64),
-                              _identity_child_bits(len(rows), d))
+    _visit_cell(P, q, x, level, child_order, frame, B, path, next_child)
+
+
+@njit(cache=True)
+def _canonical_frame(P, u, perm, signs, a, frame):
+    """Axes sorted by |u - 1/2| descending (ties: lower axis first): perm[k] is the real
+    axis of canonical axis k, a[k] its |u - 1/2|; signs per real axis (-1 below 1/2);
+    frame[0, real axis] = canonical axis, frame[1, real axis] = 1 where flipped."""
+    for k in range(P.d):
+        perm[k] = k
+        signs[k] = -1 if u[k] < 0.5 else 1
+    for k in range(1, P.d):  # insertion sort: stable
+        j = k
+        while j > 0 and abs(u[perm[j]] - 0.5) > abs(u[perm[j - 1]] - 0.5):
+            perm[j], perm[j - 1] = perm[j - 1], perm[j]
+            j -= 1
+    for k in range(P.d):
+        a[k] = abs(u[perm[k]] - 0.5)
+        frame[0, perm[k]] = k
+        frame[1, perm[k]] = 1 if signs[perm[k]] < 0 else 0
+
+
+@njit(cache=True)
+def _search_one(P, q, worley, exact, T, B, S):
+    canonical_order, neighbors, n_primaries, depth_orders, worley_order = T
+    best = B[0]
+    x, cell, u, perm, signs, a, frame, identity_frame, identity_order, path, next_child, \
+        ancestor, offset = S
+    d = P.d
+    # 1. the leaf that holds q
+    level = 0
+    for k in range(d):
+        cell[k] = np.int64(np.floor(q[k]))
+    while level < P.depth and splits(P, cell, level):
+        level += 1
+        for k in range(d):
+            cell[k] = np.int64(np.floor(q[k] * (1 << level)))
+    size = level_size(level)
+    for k in range(d):
+        u[k] = q[k] * (1 << level) - cell[k]
+    _candidate(P, q, cell, level, B)
+    _canonical_frame(P, u, perm, signs, a, frame)
+
+    # 2. the radius-2 neighborhood at the leaf level
+    if worley:
+        for nid in worley_order:
+            gap = 0.0
+            for k in range(d):
+                o = neighbors[nid, k]
+                g = o - u[k] if o > 0 else (-o - 1 + u[k] if o < 0 else 0.0)
+                gap = kernels.combine(P, gap, kernels.term(P, g * size))
+            if best[P.n - 1] <= gap:
+                continue
+            for k in range(d):
+                x[k] = cell[k] + neighbors[nid, k]
+            _visit_neighbor(P, q, x, level, identity_order, identity_frame, B, path,
+                            next_child, ancestor)
+    else:
+        for nid in canonical_order:
+            if nid < n_primaries:  # stop before a primary once F_n <= its threshold
+                k = 0
+                while neighbors[nid, k] == 0:
+                    k += 1
+                o = neighbors[nid, k]
+                t = abs(o) - 0.5 + (a[k] if o < 0 else -a[k])
+                if best[P.n - 1] <= from_chebyshev(P, t * size):
+                    break
+            for k in range(d):  # canonical offset to real: r[perm[k]] = s * o[k]
+                x[perm[k]] = cell[perm[k]] + signs[perm[k]] * neighbors[nid, k]
+            _visit_neighbor(P, q, x, level, depth_orders[nid], frame, B, path,
+                            next_child, ancestor)
+
+    # 3. exactness: level-0 cells ring by ring
+    outside = min(1.5 - a[d - 1], 2.5 - a[0]) * size
+    if not exact or best[P.n - 1] <= from_chebyshev(P, outside):
+        return
+    m0 = 1.0
+    for k in range(d):
+        cell[k] = np.int64(np.floor(q[k]))
+        m0 = min(m0, min(q[k] - cell[k], 1.0 - (q[k] - cell[k])))
+    for r in range(P.ring_limit + 1):
+        if r >= 1 and best[P.n - 1] <= from_chebyshev(P, r - 1 + m0):
+            return
+        _ring(P, q, cell, r, level == 0, identity_order, identity_frame, B, path,
+              next_child, x, offset)
+
+
+@njit(cache=True)
+def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child, x, o):
+    """Level-0 cells cell + o with max |o_k| = r, in the OSL's order (axis 0 fastest),
+    visited when their box is nearer than F_n (partial[0] is its box value). The offsets are enumerated axis by axis
+    from the last, skipping a whole block once the value of its gaps on the axes chosen
+    so far reaches F_n (box_value sums in the same order, and F_n only shrinks, so this
+    skips only cells the OSL skips too). inner_visited: the query's leaf is level 0, so
+    its radius-2 neighborhood (without the corners) was visited already."""
+    d = P.d
+    best = B[0]
+    partial = np.zeros(MAX_D + 1)  # partial[k]: value of the gaps on axes k..d-1
+    on_ring = np.zeros(MAX_D + 1, np.bool_)  # on_ring[k]: some |o_i| = r, i >= k
+    k = d - 1
+    o[k] = -r - 1
+    while k < d:
+        o[k] += 1
+        if k == 0 and not on_ring[1] and -r < o[0] < r:
+            o[0] = r  # the last axis must put the cell on the ring
+        if o[k] > r:  # this axis is done: back to the next outer one
+            k += 1
+            continue
+        on_ring[k] = on_ring[k + 1] or abs(o[k]) == r
+        x[k] = cell[k] + o[k]
+        gap = kernels.axis_gap(q[k], float(x[k]), 1.0)
+        partial[k] = kernels.combine(P, partial[k + 1], kernels.term(P, gap))
+        if partial[k] >= best[P.n - 1]:
+            continue
+        if k > 0:
+            k -= 1
+            o[k] = -r - 1
+            continue
+        corner = True
+        for i in range(d):
+            corner = corner and abs(o[i]) == 2
+        if not (inner_visited and r <= 2 and not corner):
+            _visit_cell(P, q, x, 0, child_order, frame, B, path, next_child)
+
+
+@njit(cache=True, nogil=True)
+def _search_all(P, qs, worley, exact, T, best, cells, levels, visits):
+    d = P.d
+    for i in range(qs.shape[0]):
+        counter = np.zeros(1, np.int64)
+        frame = np.zeros((2, MAX_D), np.int64)
+        identity_frame = np.zeros((2, MAX_D), np.int64)
+        for k in range(MAX_D):
+            identity_frame[0, k] = k
+        identity_order = np.arange(1 << d)
+        S = (np.zeros(MAX_D, np.int64), np.zeros(MAX_D, np.int64), np.zeros(MAX_D),
+             np.zeros(MAX_D, np.int64), np.zeros(MAX_D, np.int64), np.zeros(MAX_D), frame,
+             identity_frame, identity_order, np.zeros((P.depth + 2, MAX_D), np.int64),
+             np.zeros(P.depth + 2, np.int64), np.zeros(MAX_D, np.int64),
+             np.zeros(MAX_D, np.int64))
+        B = (best[i], cells[i], levels[i], counter)
+        _search_one(P, qs[i], worley, exact, T, B, S)
+        visits[i] = counter[0]
 
 
 def search(q: np.ndarray, s: Settings, *, exact: bool = True) -> Search:
     """Run the traversal of settings s (already sanitised) for query points q (m, d)."""
-    grid, metric = Grid(s), Metric(s.metric, s.exponent)
-    result = Search(q, n_searched(s.feature), grid, metric)
-    cells, level = grid.locate(q)
-    u = np.ldexp(q, level[:, None]) - cells
-    everyone = np.arange(len(q))
-    result.candidate(everyone, cells, level)
-    neighborhood = _neighborhood_worley if s.traversal == WORLEY else _neighborhood_optimal
-    a = neighborhood(result, cells, level, u)
-    if exact:
-        _extend(result, level, a)
-    return result
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    m, d = q.shape
+    n = n_searched(s.feature)
+    P = kernels.params(s, n)
+    T = tables(d)
+    table_arrays = (T.canonical_order.astype(np.int64), T.neighbors.astype(np.int64),
+                    int(T.n_primaries), T.depth_orders.astype(np.int64),
+                    T.worley_order.astype(np.int64))
+    found = Search(np.full((m, n), np.inf), np.zeros((m, n, d), np.int64),
+                   np.full((m, n), -1, np.int64), np.zeros(m, np.int64), P)
+    kernels.in_threads(_search_all, P, q, s.traversal == WORLEY, exact, table_arrays,
+                       outputs=(found.best, found.cells, found.levels, found.visits))
+    return found
 
 
 def outputs(found: Search, s: Settings) -> dict:
     """Shader outputs from the n best of a search."""
-    metric, grid = found.metric, found.grid
+    metric = Metric(s.metric, s.exponent)
     dist = metric.distance(found.best)
     if s.feature == F2_MINUS_F1:
         distance, slot = dist[:, 1] - dist[:, 0], 0
     else:
         distance, slot = dist[:, -1], -1
-    cells = found.cells[:, slot]
-    level = found.levels[:, slot]
-    point = grid.points(cells, level) * grid.inv_scale
-    color = np.stack(hashes.cell_units(grid.hash_name, list(cells.T), level, s.seed,
-                                       hashes.SALT_COLOR)[:3], axis=1)
-    rand = hashes.cell_units(grid.hash_name, list(cells.T), level, s.seed, hashes.SALT_RANDOM)[0]
+    cells = np.ascontiguousarray(found.cells[:, slot])
+    points, color, rand = kernels.leaf_outputs(found.params, cells,
+                                               np.ascontiguousarray(found.levels[:, slot]))
+    point = points * found.params.inv_scale
     d = s.dimensions
     position = np.zeros((len(cells), 3))
     position[:, : min(d, 3)] = point[:, : min(d, 3)]

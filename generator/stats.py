@@ -86,3 +86,46 @@ def format_table(result: dict) -> str:
                              f"{c['oracle']:.2f} | {c['optimal'] / c['worley']:.2f} | {c['wrong']} | "
                              f"{c['wrong_without_extension']} |")
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------
+# The table of make test-exhaustive (tests write one JSON result per case or render)
+
+def exhaustive_rows(folder) -> list[dict]:
+    """Results in folder summed per dimension x grid (reference against the oracle) and
+    per kind of render (OSL in Cycles against the reference)."""
+    import json
+    from pathlib import Path
+    rows = {}
+    for path in sorted(Path(folder).glob("*.json")):
+        r = json.loads(path.read_text())
+        if r["kind"] == "reference":
+            grid = vocab.GRID.by_code(r["grid"]).label.lower()
+            key = (f"reference = oracle, {r['d']}D {grid}", "5 features x 4 metrics")
+            queries = r["queries"]
+        else:
+            name = "every combination" if r["name"].startswith("batch") else r["name"]
+            key = (f"OSL = reference, {name}", "renders")
+            queries = r["queries"]
+        row = rows.setdefault(key, {"what": key[0], "cases": 0, "queries": 0, "wrong": 0,
+                                    "worst": 0.0, "seconds": 0.0})
+        row["cases"] += 1
+        row["queries"] += queries
+        row["wrong"] += r["wrong"]
+        row["worst"] = max(row["worst"], r["worst"])
+        row["seconds"] += r["seconds"]
+    return list(rows.values())
+
+
+def format_exhaustive_table(rows: list[dict]) -> str:
+    lines = ["| check | cases | queries | wrong | worst error | time (s) |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['what']} | {r['cases']} | {r['queries']:,} | {r['wrong']} | "
+                     f"{r['worst']:.2g} | {r['seconds']:.0f} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    import sys
+    print(format_exhaustive_table(exhaustive_rows(sys.argv[1])))

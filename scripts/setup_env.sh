@@ -41,7 +41,7 @@ make_venv() {  # $1 = dir, $2 = python version, $3... = pip requirements
   echo "$want" > "$dir/.stamp"
 }
 
-make_venv .venv 3.13 bpy==5.3.0 numpy pytest openimageio
+make_venv .venv 3.13 bpy==5.3.0 numpy==2.5.5 numba==0.68.1 pytest openimageio
 if [ "${SKIP_BPY45:-0}" != 1 ]; then
   make_venv .venv-bpy45 3.11 bpy==4.5.15 numpy pytest
 fi

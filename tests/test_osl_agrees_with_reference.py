@@ -11,17 +11,24 @@ keyed by the generator's sources (cycles_probe.REFERENCE_CACHE).
 from __future__ import annotations
 
 import itertools
+import json
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import generator.reference  # noqa: F401 (a broken reference fails this suite, never skips it)
 from cycles_probe import SHADER_PATH, compare, compare_all, probe, settings_of
 
-pytest.importorskip("generator.reference", reason="generator/reference.py has not landed yet")
-
+EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
 SAMPLE_QUERIES = 200
 EXHAUSTIVE_QUERIES = 10_000
+# the hard places (faces, corners, large coordinates): the same tests, more queries
+HARD_QUERIES = EXHAUSTIVE_QUERIES if EXHAUSTIVE else SAMPLE_QUERIES
+RESULTS = Path(__file__).resolve().parent / "out" / "exhaustive"
 EXHAUSTIVE_BATCH = 24          # combinations per render in the exhaustive run
 # Queries whose chosen point differs from the reference's but is equally close (see
 # cycles_probe.tie_queries) are accepted, up to this fraction of all queries.
@@ -53,19 +60,29 @@ def random_queries(n: int, seed: int = 0) -> np.ndarray:
     return rng.uniform(-2.0, 2.0, size=(n, 4)).astype(np.float32)
 
 
-def assert_all_agree(result) -> None:
-    """Each combination of a probe result agrees with the reference."""
-    failures, ties, total = [], 0, 0
+def assert_all_agree(result, record: str = "", max_tie_fraction=MAX_TIE_FRACTION) -> None:
+    """Each combination of a probe result agrees with the reference. In the exhaustive
+    run, ``record`` names the result file (queries, wrong, worst error, time)."""
+    failures, ties, total, wrong, worst = [], 0, 0, 0, 0.0
     for combo, comparison in zip(result.combinations, compare_all(result)):
         ties += int(comparison.ties.sum())
         total += len(comparison.ties)
+        wrong += int(comparison.failing.sum())
+        with np.errstate(invalid="ignore"):
+            error = np.abs(comparison.values["Distance"] - comparison.reference["Distance"])
+        worst = max(worst, float(np.nanmax(np.where(comparison.ties, 0.0, error))))
         if comparison.failing.any():
             counts = {k: int(m.sum()) for k, m in comparison.bad.items() if m.any()}
             failures.append(f"{combo}: {counts} of {len(comparison.ties)}\n"
                             + comparison.example(2))
+    if EXHAUSTIVE and record:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        (RESULTS / f"osl-{record}.json").write_text(json.dumps(
+            {"kind": "osl", "name": record, "queries": total, "wrong": wrong, "worst": worst,
+             "ties": ties, "seconds": result.seconds}))
     assert not failures, (f"{len(failures)} of {len(result.combinations)} combinations "
                           "disagree:\n" + "\n".join(failures[:10]))
-    assert ties <= MAX_TIE_FRACTION * total, f"{ties} of {total} queries are ties"
+    assert ties <= max_tie_fraction * total, f"{ties} of {total} queries are ties"
 
 
 @pytest.fixture(scope="module")
@@ -133,4 +150,75 @@ def test_exhaustive_agreement(batch):
     combos = combinations()[batch:batch + EXHAUSTIVE_BATCH]
     result = probe(combos, random_queries(EXHAUSTIVE_QUERIES, seed=100 + batch))
     print(f"{len(combos)} combinations x {EXHAUSTIVE_QUERIES} in {result.seconds:.1f} s")
-    assert_all_agree(result)
+    assert_all_agree(result, record=f"batch-{batch:03d}")
+
+
+def hard_combinations() -> list:
+    """Randomness 0 and 1, Scale below 1 and a power of two, every dimension and grid."""
+    return [{"Dimensions": d, "Grid": g, "Feature": f, "Metric": m, "Randomness": r,
+             "Scale": scale, "MaxDepth": 3, "Seed": 11}
+            for d in (2, 3, 4) for g in (0, 1) for r in (0.0, 1.0) for scale in (0.5, 4.0)
+            for f, m in ((0, 0), (3, (d + g) % 4))]
+
+
+def on_faces_and_corners(n: int, seed: int) -> np.ndarray:
+    """Vector and W on faces and corners of cells of every level (at Scale 0.5 and 4, a
+    multiple of 1/64 is a face of a level-4 cell), exact in float32."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-2.0, 2.0, size=(n, 4))
+    corner = rng.random(n) < 0.5
+    axis = rng.integers(0, 4, n)
+    snapped = np.round(q * 64.0) / 64.0
+    q[corner] = snapped[corner]
+    rows = np.nonzero(~corner)[0]
+    q[rows, axis[rows]] = snapped[rows, axis[rows]]
+    return q.astype(np.float32)
+
+
+@pytest.mark.slow
+def test_faces_corners_and_extreme_randomness_agree_with_reference():
+    """Equal distances are common there (Randomness 0: cell centres), so any of the
+    equally near points is accepted (a tie); the distance itself must agree."""
+    result = probe(hard_combinations(), on_faces_and_corners(HARD_QUERIES, seed=21))
+    assert_all_agree(result, record="faces-corners", max_tie_fraction=1.0)
+
+
+LARGE_COORDINATES = 1e5  # cells
+
+
+def far_from_the_origin(n: int, seed: int) -> np.ndarray:
+    """Vector and W at up to 10^5 cells from the origin (Scale 5), in float32."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-LARGE_COORDINATES / 5, LARGE_COORDINATES / 5, (n, 4)).astype(np.float32)
+
+
+@pytest.mark.slow
+def test_large_coordinates_are_exact_to_1e4():
+    """At 10^5 cells a float32 coordinate has a step of 0.008 cells: the shader is exact
+    to 1e-4 there only if it computes distances relative to the cell, not the origin."""
+    combos = [{"Dimensions": d, "Grid": g, "Feature": f, "Metric": m, "Seed": 5}
+              for d in (2, 3, 4) for g in (0, 1) for f, m in ((0, 0), (1, 1), (3, 2), (4, 0))]
+    result = probe(combos, far_from_the_origin(HARD_QUERIES, seed=22))
+    assert_all_agree(result, record="large-coordinates")
+
+
+def test_a_broken_reference_fails_this_suite_instead_of_skipping():
+    """If generator.reference cannot be imported, importing this module must fail
+    (an error pytest reports), not skip: a skip would hide a broken reference."""
+    tests = Path(__file__).resolve().parent
+    code = "\n".join([
+        "import importlib, sys",
+        f"sys.path[:0] = [{str(tests)!r}, {str(tests.parent)!r}]",
+        "sys.modules['generator.reference'] = None  # importing it raises ImportError",
+        "import pytest",
+        "try:",
+        f"    importlib.import_module({Path(__file__).stem!r})",
+        "except ImportError:",
+        "    print('fails')",
+        "except pytest.skip.Exception:",
+        "    print('skips')",
+        "else:",
+        "    print('imports')"])
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert run.stdout.strip() == "fails", run.stdout + run.stderr

@@ -1,62 +1,150 @@
-"""The traversals equal brute force, for every dimension, feature, metric and grid."""
+"""The traversals equal brute force, for every dimension, feature, metric and grid.
+
+One test per dimension x feature x metric x grid. Its queries come in batches; each
+batch draws the other settings (stratified over the batches, so every range is covered:
+Minkowski exponent 0.5-16, depth 1-4, split probability 0.1-0.9, with and without a
+density gradient, every hash, Randomness 0 and 1 and between, Scale below and above 1,
+seeds) and mixes the hard places into its queries (cell faces and corners at every
+level, region boundaries, points just off a face, |coordinates| up to 10^5 cells).
+``make test`` runs a sample; ``make test-exhaustive`` (CELLULAR_EXHAUSTIVE=1) runs the
+same tests with 10^5 queries each (CELLULAR_EXHAUSTIVE_QUERIES=N to size it) and
+writes one result per case to tests/out/exhaustive/ for the README table.
+"""
 import dataclasses
+import json
 import os
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import generator.reference as reference
+from addon import vocabulary as vocab
 from generator.oracle import brute_force
 from generator.reference import Settings, query_points, sanitize, search
 from generator.stats import random_queries
 from generator.tables import tables
 
-METRICS = {"euclidean": (0, 0.5), "manhattan": (1, 0.5), "chebyshev": (2, 0.5),
-           "minkowski-0.5": (3, 0.5), "minkowski-3": (3, 3.0)}
-SAMPLE = {2: 240, 3: 100, 4: 30}  # queries per case in make test; see test-exhaustive
+EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
+QUERIES = int(os.environ.get("CELLULAR_EXHAUSTIVE_QUERIES", "100000")) if EXHAUSTIVE else 240
+BATCHES = max(4, QUERIES // 5000)
+RESULTS = Path(__file__).resolve().parent / "out" / "exhaustive"
+HASH_CODES = [choice.code for choice in vocab.HASH.choices]
+FEATURES = [choice.code for choice in vocab.FEATURE.choices]
+METRICS = [choice.code for choice in vocab.DISTANCE.choices]
+MINKOWSKI = reference.MINKOWSKI
+CASES = [(d, f, m, g) for d in (2, 3, 4) for f in FEATURES for m in METRICS for g in (0, 1)]
 
 
-def _check(settings, count, seed=3):
-    s = sanitize(settings)
-    vectors, w = random_queries(count, seed)
-    q = query_points(vectors, w, s)
+def _stratified(rng, batches: int) -> np.ndarray:
+    """One value in [0, 1) per batch, one in each of `batches` equal strata, shuffled."""
+    return (rng.permutation(batches) + rng.random(batches)) / batches
+
+
+def batch_settings(case, batches: int, seed: int) -> list:
+    """Settings per batch: the case's menus, the other settings drawn stratified."""
+    d, feature, metric, grid = case
+    rng = np.random.default_rng(seed)
+    exponent = 0.5 * 32.0 ** _stratified(rng, batches)          # 0.5 .. 16, log-uniform
+    exponent[:2] = (0.5, 16.0)                                   # the ends of the range
+    split = 0.1 + 0.8 * _stratified(rng, batches)
+    scale = 0.05 * 400.0 ** _stratified(rng, batches)            # 0.05 .. 20
+    depth = 1 + rng.permutation(batches) % vocab.MAX_DEPTH
+    out = []
+    for b in range(batches):
+        gradient = tuple(rng.uniform(-0.05, 0.05, 3)) if b % 2 else (0.0, 0.0, 0.0)
+        randomness = (0.0, 1.0, rng.random())[min(b % 5, 2)]
+        out.append(sanitize(Settings(
+            dimensions=d, feature=feature, metric=metric, grid=grid,
+            exponent=float(exponent[b]), max_depth=int(depth[b]),
+            split_probability=float(split[b]), density_gradient=gradient,
+            density_offset=float(rng.uniform(0.3, 1.0)) if b % 2 else 1.0,
+            randomness=float(randomness), scale=float(scale[b]),
+            hash=HASH_CODES[b % len(HASH_CODES)], seed=int(rng.integers(-1000, 1000)))))
+    return out
+
+
+def hard_queries(rng, count: int, d: int, depth: int) -> np.ndarray:
+    """Query points in cell units, float32 like the shader's, mixing the hard places."""
+    q = rng.uniform(-40.0, 40.0, (count, d))
+    kind = rng.integers(0, 7, count)
+    step = 2.0 ** -rng.integers(0, depth + 1, count)[:, None]   # cell size of some level
+    axis = rng.integers(0, d, count)
+    rows = np.arange(count)
+    snapped = np.round(q / step) * step
+    face = kind == 1                                             # on a face of some level
+    q[rows[face], axis[face]] = snapped[rows[face], axis[face]]
+    q[kind == 2] = snapped[kind == 2]                            # on a corner
+    near = kind == 3                                             # just off a face
+    q[near] = np.round(q[near]) + rng.choice([-1e-5, 1e-5], (near.sum(), d))
+    plane = kind == 4                                            # region boundaries
+    frac = q[plane] - np.floor(q[plane])
+    q[plane, 0] = np.floor(q[plane, 0]) + 0.5
+    q[plane, 1:] = np.floor(q[plane, 1:]) + np.where(rng.random((plane.sum(), 1)) < 0.5,
+                                                     frac[:, :1], 1.0 - frac[:, :1])
+    huge = kind == 5                                             # far from the origin
+    q[huge] = rng.uniform(-1e5, 1e5, (huge.sum(), d))
+    return q.astype(np.float32).astype(np.float64)
+
+
+def wrong_queries(found, truth) -> np.ndarray:
+    return np.nonzero((found.best != truth).any(axis=1))[0]
+
+
+def _check(s, q):
+    """Both traversals equal brute force at q: (wrong count, worst distance error)."""
     truth = brute_force(q, s)[0]
+    metric = reference.Metric(s.metric, s.exponent)
+    wrong, worst, message = 0, 0.0, ""
     for traversal in (0, 1):
         found = search(q, dataclasses.replace(s, traversal=traversal))
-        wrong = np.nonzero((found.best != truth).any(axis=1))[0]
-        assert len(wrong) == 0, (
-            f"{len(wrong)} of {count} queries differ from brute force ({settings}, traversal "
-            f"{traversal}); first q={q[wrong[0]]}: {found.best[wrong[0]]} != {truth[wrong[0]]}")
-    return truth
+        bad = wrong_queries(found, truth)
+        if len(bad):
+            error = np.abs(metric.distance(found.best[bad]) - metric.distance(truth[bad]))
+            worst = max(worst, float(error.max()))
+            wrong += len(bad)
+            message = message or (f"traversal {traversal}, {s}: q={q[bad[0]].tolist()}: "
+                                  f"{found.best[bad[0]]} != {truth[bad[0]]}")
+    return wrong, worst, message
 
 
-CASES = [(d, m, g, f) for d in (2, 3, 4) for m in METRICS for g in (0, 1) for f in range(4)]
-# make test: every case in 2D and 3D, F1 and F4 in 4D (the reference is slowest there)
-SAMPLE_CASES = [c for c in CASES if c[0] < 4 or c[3] in (0, 3)]
+@pytest.mark.parametrize("case", CASES, ids=lambda c: "d{}-f{}-m{}-g{}".format(*c))
+def test_traversals_equal_brute_force(case):
+    start = time.process_time()
+    case_seed = CASES.index(case)
+    settings = batch_settings(case, BATCHES, seed=case_seed)
+    wrong, worst, first = 0, 0.0, ""
+    for b, s in enumerate(settings):
+        count = QUERIES // BATCHES + (b < QUERIES % BATCHES)
+        rng = np.random.default_rng((case_seed, b))
+        w, e, message = _check(s, hard_queries(rng, count, s.dimensions, s.max_depth))
+        wrong, worst, first = wrong + w, max(worst, e), first or message
+    seconds = time.process_time() - start
+    if EXHAUSTIVE:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        (RESULTS / "reference-d{}-f{}-m{}-g{}.json".format(*case)).write_text(json.dumps(
+            {"kind": "reference", "d": case[0], "feature": case[1], "metric": case[2],
+             "grid": case[3], "queries": QUERIES, "wrong": wrong, "worst": worst,
+             "seconds": seconds}))
+    assert wrong == 0, f"{wrong} of {2 * QUERIES} searches differ from brute force: {first}"
 
 
-@pytest.mark.parametrize("d, metric, grid, feature", SAMPLE_CASES)
-def test_traversals_equal_brute_force_sample(d, metric, grid, feature):
-    kind, p = METRICS[metric]
-    _check(Settings(dimensions=d, metric=kind, exponent=p, grid=grid, feature=feature,
-                    max_depth=2, scale=1.0), SAMPLE[d])
-
-
-@pytest.mark.parametrize("d", (2, 3, 4))
-def test_deep_adaptive_grid_with_density_field_is_exact(d):
-    _check(Settings(dimensions=d, grid=1, feature=3, max_depth=4 if d < 4 else 3,
-                    split_probability=0.9, density_gradient=(0.05, -0.02, 0.01),
-                    density_offset=0.5, scale=1.0, hash=1), SAMPLE[d])
-
-
-@pytest.mark.exhaustive
-@pytest.mark.parametrize("d, metric, grid, feature", CASES)
-def test_traversals_equal_brute_force_exhaustive(d, metric, grid, feature):
-    count = int(os.environ.get("CELLULAR_EXHAUSTIVE_QUERIES", "100000"))
-    kind, p = METRICS[metric]
-    for start in range(0, count, 5000):  # bounded memory
-        _check(Settings(dimensions=d, metric=kind, exponent=p, grid=grid, feature=feature,
-                        max_depth=2, scale=1.0), min(5000, count - start), seed=1000 + start)
+def test_the_draws_cover_every_range():
+    """The stratified draws reach both ends of each range even in the sample."""
+    drawn = [s for case in CASES for s in batch_settings(case, BATCHES, CASES.index(case))]
+    assert {s.max_depth for s in drawn if s.grid} == set(range(1, vocab.MAX_DEPTH + 1))
+    assert {s.hash for s in drawn} == set(HASH_CODES)
+    assert {0.5, 16.0} <= {s.exponent for s in drawn}
+    assert {0.0, 1.0} <= {s.randomness for s in drawn}
+    assert min(s.scale for s in drawn) < 0.1 and max(s.scale for s in drawn) > 10
+    splits = [s.split_probability for s in drawn]
+    assert min(splits) < 0.2 and max(splits) > 0.8
+    assert any(any(s.density_gradient) for s in drawn) and not all(any(s.density_gradient)
+                                                                   for s in drawn)
+    q = hard_queries(np.random.default_rng(0), 2000, 3, 4)
+    assert np.abs(q).max() > 9e4
+    assert (np.isclose(q * 16, np.round(q * 16), rtol=0, atol=0).all(axis=1)).sum() > 100
 
 
 def test_both_traversals_are_bit_identical():
@@ -79,8 +167,9 @@ def test_a_corrupted_order_is_caught(monkeypatch):
     order[0] = row + [first_secondary]
     bad = dataclasses.replace(good, optimal_orders=order)
     monkeypatch.setattr(reference, "tables", lambda d: bad if d == 2 else tables(d))
-    with pytest.raises(AssertionError, match="differ from brute force"):
-        _check(Settings(dimensions=2, feature=1, scale=1.0), 2000)
+    s = sanitize(Settings(dimensions=2, feature=1, scale=1.0))
+    wrong, _, message = _check(s, query_points(*random_queries(2000, 3), s))
+    assert wrong > 0 and "traversal 0" in message
 
 
 def test_the_extension_search_is_what_makes_minkowski_exact():
