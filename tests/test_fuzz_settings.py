@@ -51,8 +51,10 @@ OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random")
 # decode() turns them back, so a non-finite output shows as one here.
 
 NAN, INF = float("nan"), float("inf")
-# Values every number is tried with, besides those its vocabulary entry names.
-EDGE_FLOATS = (0.0, -0.0, 1e-30, -1e-30, 1.0, -1.0, 1e6, -1e6, 3e38, -3e38, NAN, INF, -INF)
+# Values every number is tried with, besides those its vocabulary entry names. Huge is
+# 1e38, not float32's 3.4e38: the film zeroes a pixel whose channels' magnitudes add up
+# past float32's range (seen in 4.5 and 5.3), which would hide a NaN beside them.
+EDGE_FLOATS = (0.0, -0.0, 1e-30, -1e-30, 1.0, -1.0, 1e6, -1e6, 1e38, -1e38, NAN, INF, -INF)
 EDGE_INTS = (0, -1, 1, 50, 2 ** 31 - 1, -2 ** 31, 1e20, NAN, INF, -INF)  # linked: float -> int
 TYPED_INT_LIMIT = 2 ** 31 - 1
 MENUS_ARE_INT_SOCKETS = bpy_version() < (5, 0)  # 4.5 shader groups have no Menu sockets
@@ -127,11 +129,23 @@ class CaseDrawer:
                 inputs[value.socket] = {"typed": typed}
             else:
                 inputs[value.socket] = {"linked": self.vector() if vector else self.number(value)}
+        menus = self.menus()
+        menus.update(self.relevant_menus([v for v in vocab.VALUE_INPUTS if v.socket in inputs]))
         if MENUS_ARE_INT_SOCKETS:
             for setting in vocab.MENU_SETTINGS:
                 if self.rng.random() < 0.25:
                     inputs[setting.socket] = {"linked": float(self.pick(menu_codes(setting)))}
-        return {"menus": self.menus(), "inputs": inputs}
+        return {"menus": menus, "inputs": inputs}
+
+    def relevant_menus(self, fuzzed: list) -> dict:
+        """For half of the menus that some fuzzed inputs depend on, a choice that uses them
+        (e.g. Minkowski for Exponent): else most cases of such an input would test nothing."""
+        wanted = {}
+        for value in fuzzed:
+            if value.shown_when is not None:
+                wanted.setdefault(*value.shown_when)
+        return {keyword: self.pick(identifiers) for keyword, identifiers in wanted.items()
+                if self.rng.random() < 0.5}
 
     def shader_case(self, *, typed: bool) -> dict:
         """Settings of the Script node (OSL parameter -> value); menus as raw codes."""
@@ -147,6 +161,9 @@ class CaseDrawer:
                 case[name] = self.vector(finite=typed)
             else:
                 case[name] = self.number(setting, finite=typed)
+        for keyword, identifier in self.relevant_menus(list(vocab.VALUE_INPUTS)).items():
+            menu = vocab.MENU_BY_KEYWORD[keyword]
+            case[menu.parameter] = menu.code(identifier)
         if not typed and self.rng.random() < 0.5:
             case["poison"] = {axis: self.pick(("nan", "inf", "-inf"))
                               for axis in "xyzw" if self.rng.random() < 0.5}
@@ -154,8 +171,8 @@ class CaseDrawer:
 
 
 def query_points(rng, n_cases: int) -> np.ndarray:
-    """(cases, QUERIES, 4) queries: ordinary, at huge coordinates, at float32's limit."""
-    magnitude = rng.choice([1.0, 1e3, 1e5, 1e7, 1e20, 3e38], size=(n_cases, 1, 1))
+    """(cases, QUERIES, 4) queries: ordinary, at huge coordinates, near float32's limit."""
+    magnitude = rng.choice([1.0, 1e3, 1e5, 1e7, 1e20, 1e38], size=(n_cases, 1, 1))
     return (rng.uniform(-1, 1, (n_cases, QUERIES, 4)) * magnitude).astype(np.float32)
 
 
