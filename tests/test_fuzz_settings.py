@@ -198,10 +198,11 @@ def renders():
     for case, typed in zip(node_cases, report["typed_read_back"]):
         case["typed_read_back"] = typed  # what the sockets hold (Blender clamps typed values)
     seconds = {"node": (time.perf_counter() - start, report["render_seconds"])}
-    attribute = cycles_probe.probe(attribute_cases, query_points(rng, ATTRIBUTE_CASES), timeout=RENDER_TIMEOUT)
+    attribute = cycles_probe.probe(attribute_cases, query_points(rng, ATTRIBUTE_CASES),
+                                   timeout=RENDER_TIMEOUT)
     seconds["attributes"] = (attribute.seconds, attribute.render_seconds)
-    typed = cycles_probe.probe(typed_cases, query_points(rng, TYPED_SCRIPT_CASES), constant_settings=True,
-                  timeout=RENDER_TIMEOUT)
+    typed = cycles_probe.probe(typed_cases, query_points(rng, TYPED_SCRIPT_CASES),
+                               constant_settings=True, timeout=RENDER_TIMEOUT)
     seconds["typed"] = (typed.seconds, typed.render_seconds)
     print("fuzz renders (process s, render s):", seconds)
     return {"node": (node_cases, node_values), "attributes": (attribute_cases, attribute.values),

@@ -20,6 +20,7 @@ Called in a fresh bpy process through renders.bpy_process.run_bpy_function.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -47,7 +48,8 @@ def render_cases(job_dir: str) -> dict:
     job = Path(job_dir)
     cases = json.loads((job / "job.json").read_text())
     lay = layout(len(cases), PIXELS_PER_CASE)
-    scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"], exact=True)
+    scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"],
+                                   exact=True)
     selector = probe_scene._text("probe_select.osl", SELECTOR_OSL)
     built = [_case_material(f"fuzz_{i}", case, selector) for i, case in enumerate(cases)]
     faces = {"cn_group": [float(g) for _ in cases for g in range(len(GROUPS))]}
@@ -66,24 +68,21 @@ def render_cases(job_dir: str) -> dict:
             "printed": (job / PRINTED_DURING_RENDER).read_text(errors="replace")}
 
 
-class _output_to:
+@contextlib.contextmanager
+def _output_to(path: Path):
     """Send fds 1 and 2 (Cycles and OSL print from C) to a file for the duration."""
-
-    def __init__(self, path: Path):
-        self.path = path
-
-    def __enter__(self):
+    sys.stdout.flush(), sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    target = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+    os.dup2(target, 1), os.dup2(target, 2)
+    os.close(target)
+    try:
+        yield
+    finally:
         sys.stdout.flush(), sys.stderr.flush()
-        self.saved = os.dup(1), os.dup(2)
-        target = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
-        os.dup2(target, 1), os.dup2(target, 2)
-        os.close(target)
-
-    def __exit__(self, *exc):
-        sys.stdout.flush(), sys.stderr.flush()
-        for fd, saved in zip((1, 2), self.saved):
-            os.dup2(saved, fd)
-            os.close(saved)
+        for fd, fd_saved in zip((1, 2), saved):
+            os.dup2(fd_saved, fd)
+            os.close(fd_saved)
 
 
 def _case_material(name, case, selector_text):
