@@ -1,6 +1,6 @@
 """Compare a render with a reference the way Blender's own render tests do, and report.
 
-OpenImageIO's ``idiff`` runs in its own process (never next to bpy, see shared/NOTES.md):
+OpenImageIO's ``idiff`` runs in its own process (never next to bpy, see docs/design.md#openimageio-clash):
 a pixel fails when a channel differs by more than FAIL_THRESHOLD, the image fails when
 more than FAIL_PERCENT of its pixels fail. On failure an HTML page shows the new image,
 the reference and their difference amplified DIFF_GAIN times.

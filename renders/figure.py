@@ -1,7 +1,7 @@
 """The layout of the paper's Figure 1 and its composition with OpenImageIO's oiiotool.
 
 No bpy here: the figure is composed in a separate process (``oiiotool``), so pip's
-OpenImageIO never meets the one bundled with bpy (see shared/NOTES.md).
+OpenImageIO never meets the one bundled with bpy (see docs/design.md#openimageio-clash).
 """
 from __future__ import annotations
 

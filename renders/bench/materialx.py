@@ -1,7 +1,7 @@
 """A Script-node source for MaterialX's Worley noise, from the OSL library in the bpy wheel.
 
 MaterialX's headers start with `#pragma once`, which crashes Cycles' OSL compiler in a
-main source (shared/NOTES.md), so the headers are inlined here with those lines and the
+main source (docs/design.md#pragma-once), so the headers are inlined here with those lines and the
 `#include` lines removed.
 """
 from __future__ import annotations
@@ -39,7 +39,7 @@ shader mx_worley_bench(point Vector = P, float W = 0.0, float Scale = 5.0,
 
 def genosl_include_dir() -> str:
     """The genosl/include folder of the MaterialX package shipped inside the bpy wheel
-    (its site-packages folder is on sys.path in a bpy worker, see tests/bpy_runner.py)."""
+    (its site-packages folder is on sys.path in a bpy worker, see addon/bpy_env.py)."""
     spec = importlib.util.find_spec("MaterialX")
     if spec is None or not spec.submodule_search_locations:
         raise FileNotFoundError("the MaterialX package of the bpy wheel is not on sys.path")
