@@ -10,6 +10,7 @@ keyed by the generator's sources (cycles_probe.REFERENCE_CACHE).
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import os
@@ -175,14 +176,6 @@ def on_faces_and_corners(n: int, seed: int) -> np.ndarray:
     return q.astype(np.float32)
 
 
-@pytest.mark.slow
-def test_faces_corners_and_extreme_randomness_agree_with_reference():
-    """Equal distances are common there (Randomness 0: cell centres), so any of the
-    equally near points is accepted (a tie); the distance itself must agree."""
-    result = probe(hard_combinations(), on_faces_and_corners(HARD_QUERIES, seed=21))
-    assert_all_agree(result, record="faces-corners", max_tie_fraction=1.0)
-
-
 LARGE_COORDINATES = 1e5  # cells
 
 
@@ -192,14 +185,38 @@ def far_from_the_origin(n: int, seed: int) -> np.ndarray:
     return rng.uniform(-LARGE_COORDINATES / 5, LARGE_COORDINATES / 5, (n, 4)).astype(np.float32)
 
 
+def far_combinations() -> list:
+    return [{"Dimensions": d, "Grid": g, "Feature": f, "Metric": m, "Seed": 5}
+            for d in (2, 3, 4) for g in (0, 1) for f, m in ((0, 0), (1, 1), (3, 2), (4, 0))]
+
+
+@pytest.fixture(scope="module")
+def hard_places():
+    """One render: the hard combinations on faces and corners, then the far queries."""
+    near, far = hard_combinations(), far_combinations()
+    queries = np.concatenate([
+        np.broadcast_to(on_faces_and_corners(HARD_QUERIES, seed=21), (len(near), HARD_QUERIES, 4)),
+        np.broadcast_to(far_from_the_origin(HARD_QUERIES, seed=22), (len(far), HARD_QUERIES, 4))])
+    result = probe(near + far, queries)
+
+    def part(rows: slice):
+        return dataclasses.replace(result, combinations=result.combinations[rows],
+                                   values=result.values[rows])
+    return part(slice(0, len(near))), part(slice(len(near), None))
+
+
 @pytest.mark.slow
-def test_large_coordinates_are_exact_to_1e4():
+def test_faces_corners_and_extreme_randomness_agree_with_reference(hard_places):
+    """Equal distances are common there (Randomness 0: cell centres), so any of the
+    equally near points is accepted (a tie); the distance itself must agree."""
+    assert_all_agree(hard_places[0], record="faces-corners", max_tie_fraction=1.0)
+
+
+@pytest.mark.slow
+def test_distances_stay_exact_at_1e5_cells(hard_places):
     """At 10^5 cells a float32 coordinate has a step of 0.008 cells: the shader is exact
     to 1e-4 there only if it computes distances relative to the cell, not the origin."""
-    combos = [{"Dimensions": d, "Grid": g, "Feature": f, "Metric": m, "Seed": 5}
-              for d in (2, 3, 4) for g in (0, 1) for f, m in ((0, 0), (1, 1), (3, 2), (4, 0))]
-    result = probe(combos, far_from_the_origin(HARD_QUERIES, seed=22))
-    assert_all_agree(result, record="large-coordinates")
+    assert_all_agree(hard_places[1], record="large-coordinates")
 
 
 def test_a_broken_reference_fails_this_suite_instead_of_skipping():
