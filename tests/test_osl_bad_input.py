@@ -1,7 +1,7 @@
 """Bad input never breaks the shader (issue 3, item 5): NaN/Inf vectors (made with math
-nodes, as a user could), coordinates of 1e7, Scale 0 or negative, menu codes no menu
-offers (out of range or reserved), MaxDepth out of range, Randomness outside [0, 1],
-Exponent <= 0.
+nodes, as a user could), coordinates of 1e7, Scale 0 or negative, NaN/Inf settings, menu
+codes no menu offers (out of range or reserved), MaxDepth out of range, Randomness
+outside [0, 1], Exponent <= 0.
 
 All cases share one render. Each must finish quickly, give finite outputs, and equal
 the reference, which documents the values (generator.reference.sanitize: out-of-range
@@ -17,6 +17,7 @@ from addon import vocabulary as vocab
 from cycles_probe import compare_all, probe
 
 QUERIES = 200
+NAN, INF = float("nan"), float("inf")
 RENDER_SECONDS_LIMIT = 120.0  # a hang detector: the render (mostly JIT) took 13.5 s here
 OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random")
 
@@ -31,6 +32,14 @@ CASES = {
     "Scale 0": {"Scale": 0.0},
     "Scale -5": {"Scale": -5.0},
     "Scale -5, adaptive": {"Scale": -5.0, "Grid": 1, "DensityGradient": (0.3, 0.0, 0.0)},
+    # Non-finite settings, linked (from face attributes): each takes its if_not_finite.
+    "Scale NaN, adaptive": {"Scale": NAN, "Grid": 1, "DensityGradient": (0.3, 0.0, 0.0)},
+    "Scale +Inf": {"Scale": INF},
+    "Randomness NaN": {"Randomness": NAN},
+    "Exponent -Inf": {"Metric": 3, "Exponent": -INF},
+    "SplitProbability NaN, DensityOffset +Inf": {"Grid": 1, "SplitProbability": NAN,
+                                                 "DensityOffset": INF},
+    "DensityGradient NaN, adaptive": {"Grid": 1, "DensityGradient": (NAN, INF, 0.0)},
     "MaxDepth -2": {"Grid": 1, "MaxDepth": -2},
     "MaxDepth 50": {"Grid": 1, "MaxDepth": 50, "SplitProbability": 1.0},
     "SplitProbability 3": {"Grid": 1, "SplitProbability": 3.0},
