@@ -1,7 +1,7 @@
 """The one Cycles scene set-up for running OSL (runs inside bpy).
 
 Used by the probe (tests/probe/), the add-on tests (tests/bpy_side/), the benchmark
-(renders/bench/graph.py) and scripts/measure_compile.py: Cycles on the CPU with Open
+(renders/bench/graph.py), scripts/measure_compile.py and the showcase scenes (renders/scenes.py): Cycles on the CPU with Open
 Shading Language, a fixed sample count without adaptive sampling or denoising, and an
 orthographic camera looking down at the XY plane.
 """
@@ -40,15 +40,20 @@ def configure(scene, width: int, height: int | None = None, *, samples: int = 1,
     return scene
 
 
-def float_exr_output(scene, path: str):
-    """Renders with write_still go to ``path`` as a 32-bit float RGB EXR (exact floats)."""
+def image_output(scene, file_format: str, color_depth: str, color_mode: str = "RGB"):
+    """The scene's still-image output format; returns its image settings."""
     settings = scene.render.image_settings
     if hasattr(settings, "media_type"):
         settings.media_type = "IMAGE"  # Blender 5 asks for the media type first
-    settings.file_format = "OPEN_EXR"
-    settings.color_depth = "32"
-    settings.color_mode = "RGB"
-    settings.exr_codec = "ZIP"
+    settings.file_format = file_format
+    settings.color_depth = color_depth
+    settings.color_mode = color_mode
+    return settings
+
+
+def float_exr_output(scene, path: str):
+    """Renders with write_still go to ``path`` as a 32-bit float RGB EXR (exact floats)."""
+    image_output(scene, "OPEN_EXR", "32").exr_codec = "ZIP"
     scene.render.filepath = path
 
 

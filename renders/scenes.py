@@ -25,6 +25,7 @@ import bpy
 from mathutils import Vector
 
 import addon
+from renders import cycles_scene
 from renders.catalogue import ANIMATIONS, SCENES, VARIANTS
 
 # Settings of the adaptive grid, shared by both scenes.
@@ -377,30 +378,17 @@ def add_camera(scene, spec: SceneSpec):
 
 def configure_render(scene, width: int, height: int, samples: int):
     """Cycles on the CPU with OSL, fixed sampling seed, no denoising, AgX (or Filmic)."""
-    scene.render.engine = "CYCLES"
+    cycles_scene.configure(scene, width, height, samples=samples)
     cycles = scene.cycles
-    cycles.device = "CPU"
-    cycles.shading_system = True
-    cycles.samples = samples
     cycles.seed = 0
     cycles.use_animated_seed = False
-    cycles.use_adaptive_sampling = False
-    cycles.use_denoising = False
     cycles.max_bounces = 4
-    scene.render.resolution_x = width
-    scene.render.resolution_y = height
-    scene.render.resolution_percentage = 100
     scene.frame_start = scene.frame_end = scene.frame_current = 1  # a still: -a renders one
     transforms = [i.identifier for i in
                   scene.view_settings.bl_rna.properties["view_transform"].enum_items]
     scene.view_settings.view_transform = "AgX" if "AgX" in transforms else "Filmic"
     scene.view_settings.look = "None"
-    settings = scene.render.image_settings
-    if hasattr(settings, "media_type"):
-        settings.media_type = "IMAGE"  # Blender 5: before file_format
-    settings.file_format = "PNG"
-    settings.color_mode = "RGB"
-    settings.color_depth = "8"
+    cycles_scene.image_output(scene, "PNG", "8")
 
 
 # --- animations for the farm ------------------------------------------------------------
