@@ -51,6 +51,11 @@ def _params(d: int, osl_type: str, prefix: str) -> str:
     return _axes(d, lambda a: f"{osl_type} {prefix}{a}", ", ")
 
 
+def _shifted(expr: str, bits: int, left: bool = False) -> str:
+    """(expr >> bits), or expr alone for 0 bits."""
+    return f"({expr} {'<<' if left else '>>'} {bits})" if bits else expr
+
+
 def _weighted(terms: list[tuple[str, int]]) -> str:
     """a + 2 * b + ...: a sum of terms times constant weights."""
     return " + ".join(name if weight == 1 else f"{weight} * {name}" for name, weight in terms)
@@ -332,7 +337,7 @@ def _dimension_osl(d: int) -> str:
                     for i, a in enumerate(AXES[:d])}
     if d in REGION_TABLE_DIMENSIONS:
         optimal_entry = f"region_order_{d}d(query.row + walk.position)"
-        decode = _axes(d, lambda a: f"        int offset_{a} = ((entry >> {OFFSET_BITS * AXES.index(a)}) & OFFSET_MASK) - OFFSET_BIAS;")
+        decode = _axes(d, lambda a: f"        int offset_{a} = ({_shifted('entry', OFFSET_BITS * AXES.index(a))} & OFFSET_MASK) - OFFSET_BIAS;")
         rank_code = _weighted([(f"query.rank_{a}", d ** i) for i, a in enumerate(AXES[:d - 1])])
         sign_bits = _weighted([(f"query.flip_{a}", 1 << i) for i, a in enumerate(AXES[:d])])
         frame = (f"    int rank_code = {rank_code};\n"
@@ -403,7 +408,7 @@ int child_bits_{d}d(Query query, int order_at, int j)
     if (order_at < 0)
         return j;
     int canonical = (child_order_{d}d(order_at + (j >> 3)) >> (4 * (j & 7))) & 15;
-    return {" | ".join(f"((((canonical >> query.rank_{a}) & 1) ^ query.flip_{a}) << {i})" for i, a in enumerate(AXES[:d]))};
+    return {" | ".join(_shifted(f"(((canonical >> query.rank_{a}) & 1) ^ query.flip_{a})", i, left=True) for i, a in enumerate(AXES[:d]))};
 }}
 
 // Cell (cell, level) at the query's leaf level on the adaptive grid: 1 with the leaf to
@@ -445,7 +450,7 @@ int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest neare
         }}
         walk.stack += 1 << shift;
         int bits = child_bits_{d}d(query, walk.order_at, j);
-{_axes(d, lambda a: f"        int child_{a} = 2 * walk.parent_{a} + ((bits >> {AXES.index(a)}) & 1);")}
+{_axes(d, lambda a: f"        int child_{a} = 2 * walk.parent_{a} + ({_shifted('bits', AXES.index(a))} & 1);")}
         int child_level = walk.parent_level + 1;
         if (box_value_{d}d(settings, query, {_names(d, "child_")}, child_level) >= nth_value(settings.n, nearest))
             continue;
@@ -491,7 +496,7 @@ int next_neighbor_{d}d(CellularSettings settings, Query query, Nearest nearest,
             }}
         }}
 {_axes(d, lambda a: f"        cell_{a} = query.leaf_{a} + offset_{a};")}
-        order_at = worley ? -1 : {words} * ((entry >> NEIGHBOR_ID_SHIFT) & NEIGHBOR_ID_MASK);
+        order_at = worley ? -1 : {_weighted([("((entry >> NEIGHBOR_ID_SHIFT) & NEIGHBOR_ID_MASK)", words)])};
         return 1;
     }}
     return 0;
@@ -715,6 +720,7 @@ float gap_term(int offset, float minus2, float minus1, float plus1, float plus2)
     return offset == 1 ? plus1 : (offset == -1 ? minus1
         : (offset == 2 ? plus2 : (offset == -2 ? minus2 : 0.0)));
 }
+
 """
 
 
