@@ -1,11 +1,11 @@
 """`make bench`: Cellular Noise against Worley's order, Blender's Voronoi and MaterialX,
-side by side in one Cycles run (issue 6).
+side by side in one Cycles run (issues 6 and 10).
 
     .venv/bin/python renders/benchmark.py [--quick] [--json] [--only TEXT] [--rounds N]
 
 Prints a markdown table (median shading time with persistent data after a warm-up,
 time net of the empty shader, ratios to Worley's order and to Blender's Voronoi, and
-compile + JIT of a first render), a scaling table, and the targets of issue 6. With
+compile + JIT of a first render), a scaling table, and the targets of issue 10. With
 --json, prints the same numbers as JSON instead. No number here is a pass/fail test.
 """
 from __future__ import annotations
@@ -149,7 +149,8 @@ def describe(spec: dict, blender: str) -> str:
             f"steady measure on a shared machine; wall s is shown too); net = CPU s minus the "
             f"empty shader's (same graph and node count, no noise) of the same process; ratios "
             f"are of net CPU times; compile+JIT = CPU time of the configuration's first render "
-            f"minus its median.")
+            f"minus its second, both tiny (about {C.TINY_PIXELS}² pixels), for all its "
+            f"nodes (so per node instance it is this divided by the node count).")
 
 
 def scenes_available() -> bool:
@@ -190,7 +191,7 @@ def markdown(payload: dict) -> str:
     return "\n\n".join([
         payload["about"], report.main_table(payload["rows"]),
         report.scaling_tables(payload["rows"]),
-        "Targets (issue 6), net times, same run:\n" + report.targets_text(payload["targets"]),
+        "Targets (issue 10), same run:\n" + report.targets_text(payload["targets"]),
         "Production scenes (paper Table 2 style): " + payload["scenes_note"],
         report.scene_table(payload["scenes"]) if payload["scenes"] else ""])
 

@@ -1,7 +1,8 @@
 """`make bench QUICK=1` runs every configuration and prints complete tables.
 
-A tiny workload: this checks that each configuration builds and renders and that the
-tables hold a finite number in each cell. It asserts no speed.
+A tiny workload: this checks that each configuration builds and renders, that the
+tables hold a finite number in each cell and that every target and measurement of issue 10
+is printed with its ratio. It asserts no speed.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from renders.bench import configs as C
+from renders.bench import report
 from renders.benchmark import WORKLOADS
 
 REPO = Path(__file__).resolve().parent.parent
@@ -43,3 +45,9 @@ def test_quick_benchmark_renders_every_configuration():
         assert all(math.isfinite(v) for v in values), rows[cfg["name"]]
     assert "net ns per query against n" in proc.stdout
     assert "against depth" in proc.stdout
+    targets = proc.stdout.split("Targets (issue 10), same run:\n", 1)[1]
+    for label, *_ in report.TARGETS + report.MEASUREMENTS:
+        line = next((l for l in targets.splitlines() if l.startswith(f"- {label}: ")), None)
+        assert line is not None, f"target {label!r} not printed"
+        value = line.split(": ", 1)[1].split()[0]  # n/a where a tiny run measures <= 0
+        assert value == "n/a" or math.isfinite(float(value)), line

@@ -16,6 +16,13 @@ FEATURES = ("F1", "F2", "F3", "F4")
 HASHES = {c.identifier: c.code for c in vocab.HASH.choices}
 TRAVERSALS = {c.identifier.lower(): c.code for c in vocab.TRAVERSAL.choices}
 DEPTHS = (1, 2, 3)
+# Compile + JIT is timed on renders of about 16 x 16 pixels, where shading adds next to
+# nothing: this percentage of the timing resolution.
+TINY_PIXELS = 16
+
+
+def tiny_percentage(resolution: int) -> int:
+    return min(100, -(-TINY_PIXELS * 100 // resolution))
 # The shader settings the configurations vary: inputs of the benchmark's node group.
 CELLULAR_INPUTS = ("Dimensions", "Feature", "Traversal", "Hash", "Grid", "MaxDepth",
                    "SplitProbability")

@@ -6,15 +6,25 @@ import statistics
 
 from renders.bench import configs as C
 
-TARGETS = (  # (label, numerator row, denominator row, bound, 'max' net ratio or 'min' speedup)
-    ("3D F1 optimal / Worley order", C.cellular_name(3, 0), C.cellular_name(3, 0, "worley"), 0.80, "max"),
-    ("3D F2 optimal / Worley order (paper 0.86)", C.cellular_name(3, 1), C.cellular_name(3, 1, "worley"), 0.86, "max"),
-    ("3D F3 optimal / Worley order (paper 0.81)", C.cellular_name(3, 2), C.cellular_name(3, 2, "worley"), 0.81, "max"),
-    ("3D F4 optimal / Worley order (paper 0.79)", C.cellular_name(3, 3), C.cellular_name(3, 3, "worley"), 0.79, "max"),
-    ("3D F1 speed-up over Blender Voronoi (OSL)", C.blender_name(3, 0), C.cellular_name(3, 0), 2.0, "min"),
-    ("3D F2 speed-up over Blender Voronoi (OSL)", C.blender_name(3, 1), C.cellular_name(3, 1), 1.5, "min"),
-    ("4D F1 speed-up over Blender Voronoi (OSL)", C.blender_name(4, 0), C.cellular_name(4, 0), 2.0, "min"),
-)
+# Issue 10's targets: (label, numerator row, denominator row, bound, sense, quantity).
+# 'min': the ratio must reach the bound; 'max': it must not exceed it. quantity 'net' is
+# the ratio of net CPU times, 'jit' of compile + JIT per node instance.
+SPEED_TARGETS = ((3, 0, 1.5), (3, 1, 1.25), (4, 0, 2.0), (4, 1, 1.5), (2, 0, 1.0), (2, 1, 1.0))
+TARGETS = tuple(
+    [(f"{d}D {C.FEATURES[f]} speed-up over Blender Voronoi (OSL)", C.blender_name(d, f),
+      C.cellular_name(d, f), bound, "min", "net") for d, f, bound in SPEED_TARGETS]
+    + [("3D F1 adaptive (depth 2) ÷ Blender Voronoi 3D F1 uniform (OSL)",
+        C.cellular_name(3, 0, depth=2), C.blender_name(3, 0), 1.5, "max", "net")]
+    + [(f"{d}D {C.FEATURES[f]} compile + JIT per node, ours ÷ Blender's", C.cellular_name(d, f),
+        C.blender_name(d, f), 1.25, "max", "jit") for d in (2, 3, 4) for f in C.BLENDER_FEATURES])
+# Measurements, not targets: optimal ÷ Worley's order (net time), beside the paper's
+# Table 1 (3D, 16 M queries).
+PAPER_OPTIMAL_OVER_WORLEY_3D = (0.83, 0.86, 0.81, 0.79)
+MEASUREMENTS = tuple(
+    (f"{d}D {C.FEATURES[f]} optimal ÷ Worley order"
+     + (f" (paper {PAPER_OPTIMAL_OVER_WORLEY_3D[f]:.2f})" if d == 3 else ""),
+     C.cellular_name(d, f), C.cellular_name(d, f, "worley"), None, None, "net")
+    for d in (2, 3, 4) for f in range(4))
 
 
 def _median(samples: list[dict], key: str) -> float:
@@ -29,7 +39,7 @@ def rows(configs: list[dict], results: dict, queries_per_node: int) -> list[dict
         res = results[cfg["name"]]
         out.append(dict(cfg, median_s=_median(res["times"], "wall"),
                         cpu_s=_median(res["times"], "cpu"),
-                        compile_s=_median(res["first"], "cpu") - _median(res["times"], "cpu"),
+                        compile_s=_median(res["first"], "cpu") - _median(res["warm_tiny"], "cpu"),
                         samples=res))
     cpu = {r["name"]: r["cpu_s"] for r in out}
     for row in out:
@@ -112,24 +122,43 @@ def scaling_tables(table_rows: list[dict]) -> str:
     return "\n\n".join(parts)
 
 
+def _per_node_jit(row: dict) -> float:
+    return row["compile_s"] / row["nodes"]
+
+
 def targets(table_rows: list[dict]) -> list[dict]:
+    """Each target and measurement whose rows ran: its ratio and, for targets, met."""
     by_name = {r["name"]: r for r in table_rows}
     out = []
-    for label, num, den, bound, sense in TARGETS:
-        if num not in by_name or den not in by_name or by_name[den]["net_s"] <= 0:
+    for label, num, den, bound, sense, quantity in TARGETS + MEASUREMENTS:
+        if num not in by_name or den not in by_name:
             continue
-        value = by_name[num]["net_s"] / by_name[den]["net_s"]
-        met = value <= bound if sense == "max" else value >= bound
-        out.append(dict(target=label, value=value, bound=bound, sense=sense, met=met))
+        top, bottom = by_name[num], by_name[den]
+        if quantity == "jit":
+            top_value, bottom_value = _per_node_jit(top), _per_node_jit(bottom)
+        else:
+            top_value, bottom_value = top["net_s"], bottom["net_s"]
+        # a ratio needs a positive denominator (tiny --quick runs can measure <= 0)
+        value = top_value / bottom_value if bottom_value > 0 else math.nan
+        met = None if bound is None or math.isnan(value) else (
+            value <= bound if sense == "max" else value >= bound)
+        out.append(dict(target=label, value=value, bound=bound, sense=sense, met=met,
+                        quantity=quantity, numerator=top_value, denominator=bottom_value))
     return out
 
 
 def targets_text(checks: list[dict]) -> str:
     lines = []
     for t in checks:
+        unit = "s per node" if t["quantity"] == "jit" else "net CPU s"
+        parts = f"{t['numerator']:.3f} / {t['denominator']:.3f} {unit}"
+        value = "n/a" if math.isnan(t["value"]) else f"{t['value']:.2f}"
+        if t["bound"] is None:
+            lines.append(f"- {t['target']}: {value} ({parts}; a measurement)")
+            continue
         rel = "≤" if t["sense"] == "max" else "≥"
-        lines.append(f"- {t['target']}: {t['value']:.2f} (target {rel} {t['bound']:.2f}) "
-                     f"{'met' if t['met'] else 'MISSED'}")
+        verdict = {True: "met", False: "MISSED", None: "not measurable"}[t["met"]]
+        lines.append(f"- {t['target']}: {value} ({parts}; target {rel} {t['bound']:.2f}) {verdict}")
     return "\n".join(lines)
 
 

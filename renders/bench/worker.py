@@ -2,10 +2,10 @@
 
 One scene per shading system holds one plane per configuration, with persistent data on;
 the camera moves from plane to plane. The planes are added one at a time, each followed
-by a render of it: with persistent data, Cycles then optimizes and JITs only the new
-material, so that render is the configuration's first render (compile + JIT + one
-shading), what a user's first render (and every farm frame) pays over the shading.
-After that nothing compiles again, and every configuration is timed once per round,
+by two tiny renders of it: with persistent data, Cycles optimizes and JITs only the new
+material in the first, so first minus second is the configuration's compile + JIT, what
+a user's first render (and every farm frame) pays over the shading. After that nothing
+compiles again, and every configuration is timed once per round at full resolution,
 the rounds interleaving all configurations.
 """
 from __future__ import annotations
@@ -17,6 +17,7 @@ from pathlib import Path
 import bpy
 
 from renders.bench import graph
+from renders.bench.configs import tiny_percentage
 
 
 def _log(msg: str) -> None:
@@ -43,9 +44,17 @@ class TimingScene:
         self.slots[name] = len(self.slots)
         graph.plane(name, self.scene, material, x=graph.PLANE_SPACING * self.slots[name])
 
-    def render(self, name: str) -> dict:
+    def render(self, name: str, percentage: int = 100) -> dict:
         self.scene.camera.location.x = graph.PLANE_SPACING * self.slots[name]
+        self.scene.render.resolution_percentage = percentage
         return _timed_render(self.scene)
+
+    def first_renders(self, name: str) -> tuple[dict, dict]:
+        """A new configuration's first render and the one after it, both tiny: the
+        difference is its compile + JIT, with next to no shading noise in it."""
+        tiny = tiny_percentage(self.scene.render.resolution_x)
+        first = self.render(name, tiny)
+        return first, self.render(name, tiny)
 
 
 def _rotated(items: list, r: int) -> list:
@@ -66,7 +75,8 @@ def run(spec: dict) -> dict:
     for cfg in configs:
         scene = scenes[cfg["system"]]
         scene.add(cfg["name"], graph.noise_material(cfg, cfg["nodes"]))
-        results[cfg["name"]] = {"first": [scene.render(cfg["name"])], "times": []}
+        first, warm = scene.first_renders(cfg["name"])
+        results[cfg["name"]] = {"first": [first], "warm_tiny": [warm], "times": []}
         _log(f"first render {cfg['name']}: {results[cfg['name']]['first'][0]}")
     for r in range(spec["rounds"]):
         for cfg in _rotated(configs, r):
