@@ -114,11 +114,11 @@ def exhaustive_rows(folder) -> list[dict]:
         row["wrong"] += r["wrong"]
         row["worst"] = max(row["worst"], r["worst"])
         row["seconds"] += r["seconds"]
-    return list(rows.values())
+    return sorted(rows.values(), key=lambda row: not row["what"].startswith("reference"))
 
 
 def format_exhaustive_table(rows: list[dict]) -> str:
-    lines = ["| check | cases | queries | wrong | worst error | time (s) |",
+    lines = ["| check | cases | queries | wrong | worst error | seconds |",
              "|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['what']} | {r['cases']} | {r['queries']:,} | {r['wrong']} | "
