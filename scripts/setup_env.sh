@@ -43,7 +43,7 @@ make_venv() {  # $1 = dir, $2 = python version, $3... = pip requirements
 
 make_venv .venv 3.13 bpy==5.3.0 numpy==2.5.5 numba==0.68.1 pytest openimageio
 if [ "${SKIP_BPY45:-0}" != 1 ]; then
-  make_venv .venv-bpy45 3.11 bpy==4.5.15 numpy pytest
+  make_venv .venv-bpy45 3.11 bpy==4.5.15 numpy numba==0.68.1 pytest
 fi
 
 # --- Slurm and munge for the farm (renders/farm.py, tests/test_farm_slurm.py) ----------
