@@ -99,6 +99,8 @@ def _math(nt, operation: str, a, b):
 def noise_material(cfg: dict, n_nodes: int):
     """The benchmark graph of `cfg` with `n_nodes` noise nodes summed."""
     mat = bpy.data.materials.new(cfg["name"])
+    if mat.node_tree is None:  # Blender 4.x: no node tree until use_nodes (deprecated in 5)
+        mat.use_nodes = True
     nt = mat.node_tree
     nt.nodes.clear()
     coords = nt.nodes.new("ShaderNodeTexCoord").outputs["Object"]
