@@ -25,7 +25,9 @@ from collections import namedtuple
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numba
 import numpy as np
+from numba import njit
 
 from addon import vocabulary as vocab
 
@@ -47,11 +49,7 @@ def _digest() -> str:
     return h.hexdigest()[:16]
 
 
-_CACHE_ROOT = Path(os.environ.get("NUMBA_CACHE_DIR") or _REPO / "build" / "numba-cache")
-import numba  # noqa: E402
-from numba import njit  # noqa: E402
-
-CACHE_DIR = _CACHE_ROOT / _digest()
+CACHE_DIR = Path(os.environ.get("NUMBA_CACHE_DIR") or _REPO / "build" / "numba-cache") / _digest()
 numba.config.CACHE_DIR = str(CACHE_DIR)  # the cache locator reads it when a function compiles
 
 EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = (vocab.DISTANCE.code(name) for name in (
@@ -214,10 +212,9 @@ def ring_limit(metric: int, p: float, d: int) -> int:
 
 def params(s, n: int) -> Params:
     """Params of sanitised settings s (reference.Settings) searching the n nearest."""
-    g = tuple(float(c) for c in s.density_gradient)
     return Params(d=s.dimensions, n=n, metric=s.metric, p=float(s.exponent), hash=s.hash,
                   depth=s.max_depth, split_probability=float(s.split_probability),
-                  gradient=(g + (0.0,) * 3)[:3] if s.dimensions > 2 else (g[0], g[1], 0.0),
+                  gradient=tuple(float(c) for c in s.density_gradient),
                   density_offset=float(s.density_offset), randomness=float(s.randomness),
                   inv_scale=1.0 / s.scale if s.scale != 0.0 else 0.0, seed=s.seed,
                   ring_limit=ring_limit(s.metric, s.exponent, s.dimensions))

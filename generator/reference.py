@@ -3,8 +3,8 @@
 It follows, step for step, the traversal the OSL shader runs (so it also counts the cells
 whose feature point is computed), and uses the same tables (``tables``) and hashes
 (``hashes``, compiled by ``kernels``). The settings are sanitised exactly as in the
-shader (``sanitize``). The traversal is compiled with numba (``kernels`` explains the
-cache); each function below mirrors the OSL function of the same name.
+shader (``sanitize``). The traversal is scalar code per query, compiled with numba
+(``kernels`` explains the cache), in the order of the steps below.
 
 Traversal of one query q (in cell units, q = Vector * Scale):
 1. Locate the leaf (cell c, level l) that holds q: descend while the cell splits.

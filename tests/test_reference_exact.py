@@ -144,7 +144,7 @@ def test_the_draws_cover_every_range():
                                                                    for s in drawn)
     q = hard_queries(np.random.default_rng(0), 2000, 3, 4)
     assert np.abs(q).max() > 9e4
-    assert (np.isclose(q * 16, np.round(q * 16), rtol=0, atol=0).all(axis=1)).sum() > 100
+    assert (q * 16 == np.round(q * 16)).all(axis=1).sum() > 100  # corners of level-4 cells
 
 
 def test_both_traversals_are_bit_identical():
