@@ -400,14 +400,14 @@ void visit_leaf_{d}d(CellularSettings settings, Query query, {cell_params}, int 
     insert_{d}d(settings.n, value, {cells}, level, nearest);
 }}
 
-// Child j of a neighbor in visiting order, as real bits (bit a: upper half along axis a):
-// the neighbor's canonical depth order mapped by the query's symmetry, or j itself
+// Child child_index of a neighbor in visiting order, as real bits (bit a: upper half along axis a):
+// the neighbor's canonical depth order mapped by the query's symmetry, or the index itself
 // (order_at < 0: Worley's order and the rings).
-int child_bits_{d}d(Query query, int order_at, int j)
+int child_bits_{d}d(Query query, int order_at, int child_index)
 {{
     if (order_at < 0)
-        return j;
-    int canonical = (child_order_{d}d(order_at + (j >> 3)) >> (4 * (j & 7))) & 15;
+        return child_index;
+    int canonical = (child_order_{d}d(order_at + (child_index >> 3)) >> (4 * (child_index & 7))) & 15;
     return {" | ".join(_shifted(f"(((canonical >> query.rank_{a}) & 1) ^ query.flip_{a})", i, left=True) for i, a in enumerate(AXES[:d]))};
 }}
 
@@ -441,15 +441,15 @@ int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest neare
 {{
     while (walk.top >= 0) {{
         int shift = {STACK_BITS} * walk.top;
-        int j = (walk.stack >> shift) & {(1 << STACK_BITS) - 1};
-        if (j == {n_children}) {{  // subtree done: back to the parent
+        int child_index = (walk.stack >> shift) & {(1 << STACK_BITS) - 1};
+        if (child_index == {n_children}) {{  // subtree done: back to the parent
 {_axes(d, lambda a: f"            walk.parent_{a} = walk.parent_{a} >> 1;")}
             walk.parent_level -= 1;
             walk.top -= 1;
             continue;
         }}
         walk.stack += 1 << shift;
-        int bits = child_bits_{d}d(query, walk.order_at, j);
+        int bits = child_bits_{d}d(query, walk.order_at, child_index);
 {_axes(d, lambda a: f"        int child_{a} = 2 * walk.parent_{a} + ({_shifted('bits', AXES.index(a))} & 1);")}
         int child_level = walk.parent_level + 1;
         if (box_value_{d}d(settings, query, {_names(d, "child_")}, child_level) >= nth_value(settings.n, nearest))
@@ -619,7 +619,7 @@ void search_{d}d(CellularSettings settings, Query query, output Nearest nearest)
 
 void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
                   output float distance, output color cell_color, output point position,
-                  output float w, output float random)
+                  output float position_w, output float random)
 {{
     Query query = prepare_query_{d}d(settings, {_names(d, "coord_")});
     Nearest nearest = {{ BIG, BIG, BIG, BIG, -1, -1, -1, -1,
@@ -640,7 +640,7 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
     float size = level_size(level) * settings.inv_scale;
 {_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter(settings, hash_{a})) * size;")}
     position = point({", ".join([f"point_{a}" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
-    w = {"point_w" if d == 4 else "0.0"};
+    position_w = {"point_w" if d == 4 else "0.0"};
     cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, hash_x, hash_y, hash_z, hash_w);
     cell_color = color(float(hash_x) * UNIT, float(hash_y) * UNIT, float(hash_z) * UNIT);
     cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
@@ -697,10 +697,11 @@ float metric_distance(CellularSettings settings, float value)
     return value;
 }
 
-// Metric value below which no point at Chebyshev distance >= t can be (any L_p >= L_inf).
-float chebyshev_bound(CellularSettings settings, float t)
+// Metric value below which no point at Chebyshev distance >= `distance` can be (any
+// L_p >= L_inf).
+float chebyshev_bound(CellularSettings settings, float distance)
 {
-    float clamped = max(t, 0.0);
+    float clamped = max(distance, 0.0);
     if (settings.metric == METRIC_EUCLIDEAN)
         return clamped * clamped;
     if (settings.metric == METRIC_MINKOWSKI)

@@ -33,7 +33,7 @@ SEED_MUL, LEVEL_MUL, SALT_MUL = 805306457, 12582917, 402653189
 # Helper functions the statements may call; their OSL text is emitted once.
 HELPERS_OSL = f"""\
 // Logical shift right of a 32-bit int (OSL's >> is arithmetic), 0 < k < 32.
-int lsr(int a, int k) {{ return (a >> k) & ((1 << (32 - k)) - 1); }}
+int lsr(int value, int bits) {{ return (value >> bits) & ((1 << (32 - bits)) - 1); }}
 
 // Fold the non-coordinate parts of a key into one int.
 int key_extra(int seed, int level, int salt)
