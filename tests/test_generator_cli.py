@@ -82,4 +82,7 @@ def test_stats_prints_one_json_object_with_zero_wrong():
             for n in ("F1", "F2", "F3", "F4"):
                 case = data["visits"][d][grid][n]
                 assert case["wrong"] == 0
-                assert case["oracle"] <= case["optimal"] <= case["worley"] + 1e-9
+                # any exact method computes at least the oracle's cells; Worley's
+                # box test may compute fewer than the optimal order (docs/performance.md)
+                assert case["oracle"] <= case["optimal"] + 1e-9
+                assert case["oracle"] <= case["worley"] + 1e-9

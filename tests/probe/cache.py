@@ -17,10 +17,17 @@ from .encoding import settings_of
 REFERENCE_CACHE = REPO / "tests" / "out" / "reference-cache"
 
 
+def reference_sources() -> list:
+    """The files the reference's results depend on: the generator but its OSL emitter
+    (so shader work does not recompute the reference), and the settings vocabulary."""
+    generator = [p for p in sorted((REPO / "generator").glob("*.py")) if p.name != "emit_osl.py"]
+    return generator + [REPO / "addon" / "vocabulary.py"]
+
+
 def _reference_key(values: dict, settings: dict) -> str:
     import hashlib
     digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
-    for source in sorted((REPO / "generator").glob("*.py")):
+    for source in reference_sources():
         digest.update(source.read_bytes())
     digest.update(values["Vector"].tobytes() + values["W"].tobytes())
     return digest.hexdigest()[:32]
