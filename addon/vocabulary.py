@@ -145,8 +145,9 @@ GRID = MenuSetting("grid", "Grid", "Grid", "GRID", (
 HASH = MenuSetting("hash", "Hash", "Hash", "HASH", (
     Choice("PCG", "PCG", 0, "PCG3D/PCG4D integer hash (as Blender's Voronoi)"),
     Choice("MCG", "Park-Miller MCG", 1, "Park-Miller multiplicative congruential generator"),
+    Choice("PERMUTATION", "Permutation Table", 2,
+           "Perlin-style permutation table hash (the paper's fastest)"),
 ), "PCG", "Hash that places feature points (for benchmarks)", advanced=True, reserved=(
-    Reserved("PERMUTATION", 2, "the paper's permutation-table hash (Perlin-style)"),
     Reserved("BLENDER_5", 3, "Blender 5.x Voronoi Texture's hash and point placement"),
     Reserved("BLENDER_4", 4, "Blender 4.x Voronoi Texture's hash and point placement"),
 ))

@@ -117,6 +117,7 @@ def _cell_hash(d: int) -> str:
     """cell_hash_Nd(hash, cell, level, seed, salt) -> 4 ints in [0, 2^24)."""
     cells = _names(d, "cell_")
     pcg, mcg = hashes.HASHES[("PCG", d)], hashes.HASHES[("MCG", d)]
+    permutation = hashes.HASHES[("PERMUTATION", d)]
     pcg_args = "cell_x, cell_y, cell_z, cell_w ^ extra" if d == 4 else f"{cells}, extra"
     outs = ["hash_x", "hash_y", "hash_z", "hash_w"]
     return f"""\
@@ -127,6 +128,8 @@ void cell_hash_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed,
     hash_w = 0;
     if (hash == HASH_MCG)
         {mcg.name}({cells}, extra, {", ".join(outs[:len(mcg.outputs)])});
+    else if (hash == HASH_PERMUTATION)
+        {permutation.name}({cells}, extra, {", ".join(outs[:len(permutation.outputs)])});
     else
         {pcg.name}({pcg_args}, {", ".join(outs[:len(pcg.outputs)])});
 }}
@@ -875,8 +878,7 @@ def header(source_files) -> str:
 
 def generate() -> dict[str, str]:
     """File name -> text of every file in osl/."""
-    hash_defs = [_hash_function(hdef) for hdef in
-                 (hashes.PCG3D, hashes.PCG4D, hashes.MCG2D, hashes.MCG3D, hashes.MCG4D)]
+    hash_defs = [_hash_function(hdef) for hdef in dict.fromkeys(hashes.HASHES.values())]
     parts = [
         header(["addon/vocabulary.py", "generator/tables.py", "generator/hashes.py",
                 "generator/emit_osl.py"]),
@@ -885,6 +887,8 @@ def generate() -> dict[str, str]:
         _code_constants(),
         "// ---- hashes (generator/hashes.py) ------------------------------------------------\n\n",
         hashes.HELPERS_OSL, "\n",
+        "// The permutation of 0..255 of the PERMUTATION hash; callers mask the index.\n",
+        _table("int", "perm", hashes.PERMUTATION_TABLE, per_line=16), "\n",
         "\n".join(hash_defs), "\n",
         "\n".join(_cell_hash(d) for d in DIMENSIONS), "\n",
         SHARED_FUNCTIONS,

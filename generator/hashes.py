@@ -16,6 +16,15 @@ parts that are not cell coordinates; ``salt`` separates the uses of one cell:
   says by multiplying the inputs by large primes and xor-ing them (primes of Teschner et
   al. 2003 and of the classic hash-table prime list), then one MCG step per output,
   computed with Schrage's method so no product overflows 32 bits.
+* ``PERMUTATION``: the paper's third option, Perlin's permutation-table hash (Perlin
+  1985, 2002): a byte is a chain of lookups perm(perm(perm(x + t) + y) + z), every
+  index masked to the table, so the pattern repeats every 256 cells along an axis. An
+  output takes three bytes. S is first mixed by Mueller's integer finalizer (the key
+  multipliers leave S's middle bytes equal for small seeds and salts); byte j of the
+  mix is the shift t_j of x for byte j of every output, and a tweak distinct per output
+  and byte is xor-ed into the first lookup, so no byte is a copy of another at a
+  neighbouring cell (an offset added to a coordinate would be one). The table is
+  ``PERMUTATION_TABLE``: range(256) shuffled by a fixed LCG.
 """
 from __future__ import annotations
 
@@ -30,7 +39,27 @@ UNIT = 1.0 / 16777216.0  # 2^-24: unit(h) = h * UNIT is exact in float32 and flo
 # S = seed * SEED_MUL + level * LEVEL_MUL + salt * SALT_MUL: primes of the hash-table list
 SEED_MUL, LEVEL_MUL, SALT_MUL = 805306457, 12582917, 402653189
 
-# Helper functions the statements may call; their OSL text is emitted once.
+
+
+def _shuffled(n: int, state: int) -> tuple[int, ...]:
+    """range(n) shuffled by Fisher-Yates, driven by the LCG of Numerical Recipes
+    (state -> 1664525 state + 1013904223 mod 2^32, its high 16 bits used): written out
+    so the table is fixed by this text alone."""
+    table = list(range(n))
+    for i in range(n - 1, 0, -1):
+        state = (state * 1664525 + 1013904223) % 2 ** 32
+        j = (state >> 16) % (i + 1)
+        table[i], table[j] = table[j], table[i]
+    return tuple(table)
+
+
+# Thomas Mueller's 32-bit integer finalizer (x ^= x >> 16; x *= M, twice; x ^= x >> 16)
+MUELLER_MUL = 0x45D9F3B
+PERMUTATION_SIZE = 256  # a power of two: an index is masked with & (size - 1)
+PERMUTATION_TABLE = _shuffled(PERMUTATION_SIZE, state=2019)
+
+# Helper functions the statements may call; their OSL text is emitted once (the
+# permutation table's accessor ``perm`` by emit_osl, which writes every table).
 HELPERS_OSL = f"""\
 // Logical shift right of a 32-bit int (OSL's >> is arithmetic), 0 < k < 32.
 int lsr(int value, int bits) {{ return (value >> bits) & ((1 << (32 - bits)) - 1); }}
@@ -96,10 +125,40 @@ MCG2D = _mcg("mcg2d", 3, 3)
 MCG3D = _mcg("mcg3d", 4, 4)
 MCG4D = _mcg("mcg4d", 5, 4)
 
+
+
+def _permutation(name: str, n_in: int, n_out: int) -> HashDef:
+    mask = PERMUTATION_SIZE - 1
+    coords, extra = [f"v{i}" for i in range(n_in - 1)], f"v{n_in - 1}"
+    # S mixed so that each of its bytes depends on all of S; byte j shifts x by t_j
+    body = [f"s = (lsr({extra}, 16) ^ {extra}) * {MUELLER_MUL};",
+            f"s = (lsr(s, 16) ^ s) * {MUELLER_MUL};",
+            "s ^= lsr(s, 16);"]
+    body += [f"t{j} = lsr(s, {8 * j}) & {mask};" if j else f"t0 = s & {mask};" for j in range(3)]
+    for k in range(n_out):
+        parts = []
+        for j in range(3):  # byte j of output k, told apart by an xor after the first lookup
+            tweak = (37 * (3 * k + j)) % PERMUTATION_SIZE
+            chain = f"perm((v0 + t{j}) & {mask})"
+            chain = f"({chain} ^ {tweak})" if tweak else chain
+            for c in coords[1:]:
+                chain = f"perm(({chain} + {c}) & {mask})"
+            parts.append(f"({chain} << {16 - 8 * j})" if j < 2 else chain)
+        body.append(f"h{k} = {' | '.join(parts)};")
+    return HashDef(name, tuple(coords + [extra]), tuple(f"h{k}" for k in range(n_out)),
+                   "\n".join(body))
+
+
+PERMUTATION2D = _permutation("permutation2d", 3, 3)
+PERMUTATION3D = _permutation("permutation3d", 4, 4)
+PERMUTATION4D = _permutation("permutation4d", 5, 4)
+
 # per Hash setting (its identifier in addon/vocabulary.py) and dimension: the function
 HASHES = {
     ("PCG", 2): PCG3D, ("PCG", 3): PCG4D, ("PCG", 4): PCG4D,
     ("MCG", 2): MCG2D, ("MCG", 3): MCG3D, ("MCG", 4): MCG4D,
+    ("PERMUTATION", 2): PERMUTATION2D, ("PERMUTATION", 3): PERMUTATION3D,
+    ("PERMUTATION", 4): PERMUTATION4D,
 }
 
 
@@ -139,6 +198,8 @@ class I32:
     __rxor__ = __xor__
     def __and__(self, o): return I32(self.v & self._val(o))
     __rand__ = __and__
+    def __or__(self, o): return I32(self.v | self._val(o))
+    __ror__ = __or__
     def __rshift__(self, k): return I32(self.v >> self._val(k))
     def __lshift__(self, k): return I32(self.v << self._val(k))
     def __le__(self, o): return I32((self.v <= self._val(o)).astype(np.int32))
@@ -156,6 +217,13 @@ def _lsr(a: I32, k: int) -> I32:
     return (a >> k) & ((1 << (32 - k)) - 1)
 
 
+_PERMUTATION_ARRAY = np.array(PERMUTATION_TABLE, dtype=np.int32)
+
+
+def _perm(i: I32) -> I32:
+    return I32(_PERMUTATION_ARRAY[i.v])
+
+
 @lru_cache(maxsize=None)
 def _compiled(hdef: HashDef):
     return compile("\n".join(hdef.statements()), hdef.name, "exec")
@@ -163,7 +231,7 @@ def _compiled(hdef: HashDef):
 
 def run(hdef: HashDef, *args) -> list[np.ndarray]:
     """Evaluate a hash on int arrays; returns its outputs as int64 arrays."""
-    env = {"lsr": _lsr}
+    env = {"lsr": _lsr, "perm": _perm}
     for name, a in zip(hdef.inputs, args):
         env[name] = I32.of(a)
     with np.errstate(over="ignore"):

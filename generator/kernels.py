@@ -96,7 +96,7 @@ def _hash_function(hdef: hashes.HashDef) -> tuple[str, set]:
     assigned = {t.id for node in ast.walk(tree) if isinstance(node, ast.Assign)
                 for t in node.targets}
     used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
-    free = used - assigned - set(hdef.inputs) - {"wrap", "cdiv", "cmod", "lsr"}
+    free = used - assigned - set(hdef.inputs) - {"wrap", "cdiv", "cmod", "lsr", "perm"}
     body = "\n".join("    " + line for line in ast.unparse(tree).splitlines())
     return (f"@njit(cache=True)\ndef {hdef.name}({', '.join(hdef.inputs)}):\n{body}\n"
             f"    return {', '.join(hdef.outputs)}\n"), free
@@ -156,6 +156,14 @@ def cmod(a, b):
 @njit(cache=True)
 def lsr(a, k):
     return (a >> k) & ((1 << (32 - k)) - 1)
+
+
+PERMUTATION_TABLE = np.array({list(hashes.PERMUTATION_TABLE)}, dtype=np.int64)
+
+
+@njit(cache=True)
+def perm(i):  # the statements mask i to the table
+    return PERMUTATION_TABLE[i]
 
 
 @njit(cache=True)

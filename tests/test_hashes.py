@@ -36,6 +36,26 @@ def _park_miller_textbook(seed_terms, outputs):
     return out
 
 
+def _permutation_textbook(coords, extra, outputs):
+    """Perlin's lookup chain on plain Python ints, as hashes.py's docstring describes it."""
+    table = hashes.PERMUTATION_TABLE
+    mixed = extra % M32
+    for _ in range(2):  # Mueller's finalizer
+        mixed = (((mixed >> 16) ^ mixed) * 0x45D9F3B) % M32
+    mixed ^= mixed >> 16
+    shifts = [(mixed >> (8 * j)) % 256 for j in range(3)]
+    out = []
+    for k in range(outputs):
+        value = 0
+        for j in range(3):
+            byte = table[(coords[0] + shifts[j]) % 256] ^ (37 * (3 * k + j)) % 256
+            for c in coords[1:]:
+                byte = table[(byte + c) % 256]
+            value = value * 256 + byte
+        out.append(value)
+    return out
+
+
 def _extra(seed, level, salt):
     return (seed * 805306457 + level * 12582917 + salt * 402653189) % M32
 
@@ -63,19 +83,72 @@ def test_mcg_equals_park_miller_with_big_integers(cell, level, seed, salt, d):
     assert got == _park_miller_textbook(terms, len(got))
 
 
-@pytest.mark.parametrize("kind", ("PCG", "MCG"))
-def test_hash_values_fill_24_bits_and_vary(kind):
-    x = np.arange(-500, 500)
+@pytest.mark.parametrize("cell, level, seed, salt", KEYS)
+@pytest.mark.parametrize("d", (2, 3, 4))
+def test_permutation_hash_equals_the_lookup_chain_on_python_ints(cell, level, seed, salt, d):
+    got = [int(h) for h in hashes.cell_hash("PERMUTATION", [np.int64(c) for c in cell[:d]],
+                                            level, seed, salt)]
+    assert got == _permutation_textbook(cell[:d], _extra(seed, level, salt), len(got))
+
+
+def test_permutation_table_is_a_shuffle_of_its_indices():
+    table = hashes.PERMUTATION_TABLE
+    assert len(table) == hashes.PERMUTATION_SIZE == 256
+    assert sorted(table) == list(range(256))
+    assert sum(v == i for i, v in enumerate(table)) < 8  # shuffled, not the identity
+
+
+@pytest.mark.parametrize("d", (2, 3, 4))
+def test_permutation_hash_repeats_every_256_cells_and_not_sooner(d):
+    x = np.arange(-300, 300)
+    cells = [x, 7 * x + 3, x // 3, -x][:d]
+    base = hashes.cell_hash("PERMUTATION", cells, 1, 5, 0)
+    for axis in range(d):
+        for shift, same in ((256, True), (128, False), (1, False)):
+            moved = [c + shift * (k == axis) for k, c in enumerate(cells)]
+            other = hashes.cell_hash("PERMUTATION", moved, 1, 5, 0)
+            assert all(np.array_equal(a, b) for a, b in zip(base, other)) == same
+
+
+@pytest.mark.parametrize("d", (2, 3, 4))
+def test_permutation_outputs_are_not_copies_of_each_other_at_neighbouring_cells(d):
+    """A byte of one output is no copy of the same byte of another output one cell over
+    (it would equal it always if outputs differed by a coordinate offset). They agree at
+    a few cells in 256: where perm(i) ^ perm(i + 1) happens to equal the tweaks' xor."""
+    rng = np.random.default_rng(2)
+    cells = list(rng.integers(-1000, 1000, (d, 4000)))
+    outputs = hashes.cell_hash("PERMUTATION", cells, 0, 0, 0)
+    for axis in range(d):
+        for delta in (-1, 0, 1):
+            moved = [c + delta * (k == axis) for k, c in enumerate(cells)]
+            shifted = hashes.cell_hash("PERMUTATION", moved, 0, 0, 0)
+            for i, a in enumerate(outputs):
+                for j, b in enumerate(shifted):
+                    if i == j and delta == 0:
+                        continue
+                    for byte in range(3):
+                        equal = ((a >> 8 * byte) & 255) == ((b >> 8 * byte) & 255)
+                        assert np.mean(equal) < 0.05, (axis, delta, i, j, byte)
+
+
+@pytest.mark.parametrize("kind, x", (("PCG", np.arange(-500, 500)), ("MCG", np.arange(-500, 500)),
+                                     ("PERMUTATION", np.arange(-128, 128))))  # its period
+def test_hash_values_fill_24_bits_and_vary(kind, x):
     values = np.concatenate(hashes.cell_hash(kind, [x, 3 * x + 1, x // 2], 0, 0, 0))
     assert values.min() >= 0 and values.max() < 2 ** 24
     units = values * hashes.UNIT
     assert abs(units.mean() - 0.5) < 0.03 and len(np.unique(values)) > 0.99 * len(values)
 
 
-def test_seed_level_and_salt_change_the_hash():
+@pytest.mark.parametrize("kind", ("PCG", "MCG", "PERMUTATION"))
+def test_seed_level_and_salt_change_the_hash(kind):
+    """Every byte changes, not only the whole value (the permutation hash's bytes each
+    take one byte of the mixed key)."""
     x = np.arange(100)
-    base = hashes.cell_hash("PCG", [x, x, x], 0, 0, 0)[0]
-    for args in ((1, 0, 0), (0, 1, 0), (0, 0, 1)):
+    base = hashes.cell_hash(kind, [x, x, x], 0, 0, 0)[0]
+    for args in ((1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 256, 0)):
         level, seed, salt = args
-        other = hashes.cell_hash("PCG", [x, x, x], level, seed, salt)[0]
-        assert np.mean(other == base) < 0.05
+        other = hashes.cell_hash(kind, [x, x, x], level, seed, salt)[0]
+        for byte in range(3):
+            equal = ((other >> 8 * byte) & 255) == ((base >> 8 * byte) & 255)
+            assert np.mean(equal) < 0.05, (args, byte)

@@ -37,11 +37,13 @@ MAX_TIE_FRACTION = 1e-3
 
 
 def combinations() -> list:
-    """Every dimension x feature x metric x grid x traversal, then MCG on a subset.
+    """Every dimension x feature x metric x grid x traversal, then MCG on a subset and
+    PERMUTATION on a smaller one.
 
     Seeds and Minkowski exponents vary between settings (the same for both traversals).
     Exponent 0.5 (the default) is left to the MCG subset (its Minkowski cases) and to the
     bad-input cases: the reference takes up to 20 s per call for it in 4D."""
+    from addon import vocabulary as vocab
     combos = []
     for i, (dim, feature, metric, grid) in enumerate(itertools.product(
             (2, 3, 4), range(5), range(4), (0, 1))):
@@ -51,7 +53,11 @@ def combinations() -> list:
                            "Exponent": (1.5, 3.0, 0.8)[i % 3]})
     for dim, feature in itertools.product((2, 3, 4), range(5)):
         combos.append({"Dimensions": dim, "Feature": feature, "Metric": (dim + feature) % 4,
-                       "Grid": (dim + feature) % 2, "Hash": 1, "Seed": 3})
+                       "Grid": (dim + feature) % 2, "Hash": vocab.HASH.code("MCG"), "Seed": 3})
+    for dim, feature in itertools.product((2, 3, 4), (0, 1, 4)):
+        combos.append({"Dimensions": dim, "Feature": feature, "Metric": (dim + feature + 1) % 4,
+                       "Grid": (dim + feature + 1) % 2, "Exponent": 1.5,
+                       "Hash": vocab.HASH.code("PERMUTATION"), "Seed": dim + feature})
     return combos
 
 
