@@ -50,10 +50,10 @@ def render_cases(job_dir: str) -> dict:
     lay = layout(len(cases), PIXELS_PER_CASE)
     scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"],
                                    exact=True)
-    selector = probe_scene._text("probe_select.osl", SELECTOR_OSL)
+    selector = probe_scene.text_datablock("probe_select.osl", SELECTOR_OSL)
     built = [_case_material(f"fuzz_{i}", case, selector) for i, case in enumerate(cases)]
     faces = {"cn_group": [float(g) for _ in cases for g in range(len(GROUPS))]}
-    probe_scene._tiles_object(scene, lay, faces, [material for material, _ in built], len(GROUPS))
+    probe_scene.tiles_object(scene, lay, faces, [material for material, _ in built], len(GROUPS))
     cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
                               location=(lay["width"] / 2, lay["height"] / 2, 10.0))
     exr = str(job / "render.exr")
@@ -89,7 +89,7 @@ def _case_material(name, case, selector_text):
     """Material: fuzzed sources -> Cellular Noise node -> selector -> emission."""
     material, tree, emitted = cycles_scene.emission_material(name)
     node = addon.new_node(tree, **case.get("menus", {}))
-    select = probe_scene._script_node(tree.nodes, selector_text)
+    select = probe_scene.script_node(tree.nodes, selector_text)
     typed = {}
     for socket_name, spec in case.get("inputs", {}).items():
         socket = _input(node, socket_name)
@@ -107,7 +107,7 @@ def _case_material(name, case, selector_text):
     for output in node.outputs:
         if output.name in SELECTOR_INPUT:
             tree.links.new(output, select.inputs[SELECTOR_INPUT[output.name]])
-    group = probe_scene._attribute(tree.nodes, "cn_group").outputs["Fac"]
+    group = probe_scene.attribute_node(tree.nodes, "cn_group").outputs["Fac"]
     tree.links.new(group, select.inputs["Group"])
     tree.links.new(select.outputs["Out"], emitted)
     return material, typed

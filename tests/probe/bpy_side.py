@@ -24,14 +24,14 @@ def render(job_dir: str) -> dict:
     lay = spec["layout"]
     scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"], exact=True)
     image = _float_image("cn_queries", np.load(job / "queries.npy"))
-    shader_text = _text("cellular_noise.osl", spec["shader"])
-    selector_text = _text("probe_select.osl", spec["selector"])
+    shader_text = text_datablock("cellular_noise.osl", spec["shader"])
+    selector_text = text_datablock("probe_select.osl", spec["selector"])
     if spec["constant_settings"]:
         materials = [_material(f"cn_{i}", image, shader_text, selector_text, settings)
                      for i, settings in enumerate(spec["settings"])]
     else:
         materials = [_material("cn_all", image, shader_text, selector_text, None)]
-    _tiles_object(scene, lay, spec["faces"], materials, len(GROUPS))
+    tiles_object(scene, lay, spec["faces"], materials, len(GROUPS))
     # One pixel per unit: the camera frames the tiles exactly.
     cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
                               location=(lay["width"] / 2, lay["height"] / 2, 10.0), name="cn_camera")
@@ -54,13 +54,13 @@ def _float_image(name, texels):
     return image
 
 
-def _text(name, body):
+def text_datablock(name, body):
     text = bpy.data.texts.new(name)
     text.write(body)
     return text
 
 
-def _script_node(nodes, text):
+def script_node(nodes, text):
     node = nodes.new("ShaderNodeScript")
     node.mode = "INTERNAL"
     node.script = text
@@ -68,7 +68,7 @@ def _script_node(nodes, text):
     return node
 
 
-def _attribute(nodes, name):
+def attribute_node(nodes, name):
     node = nodes.new("ShaderNodeAttribute")
     node.attribute_type = "GEOMETRY"
     node.attribute_name = name
@@ -86,8 +86,8 @@ def _math(nodes, links, node_type, operation, a, b):
 def _poisoned(nodes, links, value, prefix, vector):
     """value + (a * a) * m, from face attributes: + 0 normally, +-inf or NaN on demand."""
     kind, out = ("ShaderNodeVectorMath", "Vector") if vector else ("ShaderNodeMath", "Fac")
-    a = _attribute(nodes, prefix + ("a" if vector else "wa")).outputs[out]
-    m = _attribute(nodes, prefix + ("m" if vector else "wm")).outputs[out]
+    a = attribute_node(nodes, prefix + ("a" if vector else "wa")).outputs[out]
+    m = attribute_node(nodes, prefix + ("m" if vector else "wm")).outputs[out]
     square = _math(nodes, links, kind, "MULTIPLY", a, a)
     poison = _math(nodes, links, kind, "MULTIPLY", square, m)
     return _math(nodes, links, kind, "ADD", value, poison)
@@ -109,18 +109,18 @@ def _material(name, image, shader_text, selector_text, settings):
     links.new(coords.outputs["Window"], texture.inputs["Vector"])
     vector = _poisoned(nodes, links, texture.outputs["Color"], "cn_poison_", True)
     w = _poisoned(nodes, links, texture.outputs["Alpha"], "cn_poison_", False)
-    noise = _script_node(nodes, shader_text)
+    noise = script_node(nodes, shader_text)
     links.new(vector, noise.inputs["Vector"])
     links.new(w, noise.inputs["W"])
     for input_name, kind in SETTINGS.items():
         socket = noise.inputs[input_name]
         if settings is None:
-            attr = _attribute(nodes, f"cn_{input_name}")
+            attr = attribute_node(nodes, f"cn_{input_name}")
             links.new(attr.outputs["Vector" if kind == "vector" else "Fac"], socket)
         else:
             socket.default_value = settings[input_name]
-    select = _script_node(nodes, selector_text)
-    links.new(_attribute(nodes, "cn_group").outputs["Fac"], select.inputs["Group"])
+    select = script_node(nodes, selector_text)
+    links.new(attribute_node(nodes, "cn_group").outputs["Fac"], select.inputs["Group"])
     links.new(vector, select.inputs["VectorIn"])
     links.new(w, select.inputs["WIn"])
     for output_name in ("Distance", "Color", "Position", "OutW", "Random"):
@@ -130,7 +130,7 @@ def _material(name, image, shader_text, selector_text, settings):
         seen.operation = "ADD"
         seen.inputs[1].default_value = 0.0
         if settings is None:
-            links.new(_attribute(nodes, f"cn_{input_name}").outputs["Fac"], seen.inputs[0])
+            links.new(attribute_node(nodes, f"cn_{input_name}").outputs["Fac"], seen.inputs[0])
         else:
             seen.inputs[0].default_value = settings[input_name]
         links.new(seen.outputs[0], select.inputs[input_name])
@@ -142,7 +142,7 @@ def _material(name, image, shader_text, selector_text, settings):
     return material
 
 
-def _tiles_object(scene, lay, faces, materials, groups):
+def tiles_object(scene, lay, faces, materials, groups):
     """One quad per (combination, group), pixel-aligned (1 pixel = 1 unit)."""
     tile = lay["tile"]
     n_faces = len(faces["cn_group"])
