@@ -92,6 +92,7 @@ def _noise_configs() -> list[dict]:
         out += [cellular(d, f, traversal) for d in dims_all for f in feats_all]
     out += [cellular(3, f, t, "MCG") for t in TRAVERSALS for f in feats_all]
     out += [cellular(2, 0, "optimal", "MCG")]  # (4D: a JIT of seconds per node, skipped)
+    out += [cellular(3, f, "optimal", "PERMUTATION") for f in (0, 1)]
     out += [cellular(3, 0, t, depth=k) for t in TRAVERSALS for k in DEPTHS]
     out += [blender(d, f, s) for s in ("osl", "svm") for d in dims_all for f in BLENDER_FEATURES]
     out += [materialx(d, f) for d in MATERIALX_DIMS for f in MATERIALX_FEATURES]
