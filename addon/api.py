@@ -24,7 +24,7 @@ def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", gri
     Keywords take Blender-style enum spellings: dimensions '2D' | '3D' | '4D';
     feature 'F1' | 'F2' | 'F3' | 'F4' | 'F2_F1' (also 'F2-F1', the difference F2 - F1);
     distance 'EUCLIDEAN' | 'MANHATTAN' | 'CHEBYCHEV' | 'MINKOWSKI'; grid 'UNIFORM' |
-    'ADAPTIVE'; hash 'PCG' | 'MCG'; traversal 'OPTIMAL' | 'WORLEY'. Value inputs are
+    'ADAPTIVE'; hash 'PCG' | 'MCG' | 'PERMUTATION'; traversal 'OPTIMAL' | 'WORLEY'. Value inputs are
     ordinary sockets: ``node.inputs['Scale'].default_value = 8``.
 
     Returns the ShaderNodeGroup. Raises ValueError for an unknown choice and

@@ -1,12 +1,12 @@
 """The OSL shader, rendered by Cycles, agrees with generator.reference (issue 3, item 3).
 
 Every combination dimension x feature x metric x grid x traversal (240), plus the MCG
-hash on a subset, is rendered in ONE image (see cycles_probe) at a few hundred random
+and permutation-table hashes on subsets, is rendered in ONE image (see cycles_probe) at a few hundred random
 queries; the exhaustive run renders >= 10,000 queries per combination. The reference is
 evaluated at the Vector and W read back from the render, so float rounding of the query
 positions cannot cause a disagreement. The render takes ~20 s (one JIT); the reference
 ~210 s on a cold cache (2 processes), so its results are cached under tests/out/,
-keyed by the generator's sources (cycles_probe.REFERENCE_CACHE).
+keyed by the reference's sources (cycles_probe.REFERENCE_CACHE).
 """
 from __future__ import annotations
 
