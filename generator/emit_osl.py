@@ -336,6 +336,8 @@ def _dimension_osl(d: int) -> str:
     gap_terms = [f"gap_term(offset_{a}, query.gap_minus2_{a}, query.gap_minus1_{a}, "
                  f"query.gap_plus1_{a}, query.gap_plus2_{a})" for a in AXES[:d]]
     ring_block = " * ".join(["side"] * d)
+    # one argument per line; a name, since Python 3.11's f-strings take no backslash
+    point_offset_break = ",\n" + " " * 24
     ring_strides = {a: "walk.index" + (f" / {' / '.join(['side'] * i)}" if i else "")
                     for i, a in enumerate(AXES[:d])}
     if d in REGION_TABLE_DIMENSIONS:
@@ -366,7 +368,7 @@ float point_value_{d}d(CellularSettings settings, Query query, {cell_params}, in
     cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT,
                   hash_x, hash_y, hash_z, hash_w);
     float size = level_size(level);
-    return metric_value_{d}d(settings, {_axes(d, lambda a: f"level0_offset(cell_{a}, query.cell_{a}, level, jitter(settings, hash_{a}), size, query.local_{a})", ",\n                        ")});
+    return metric_value_{d}d(settings, {_axes(d, lambda a: f"level0_offset(cell_{a}, query.cell_{a}, level, jitter(settings, hash_{a}), size, query.local_{a})", point_offset_break)});
 }}
 
 // Metric value of the distance from the query to the box of cell (cell, level).
