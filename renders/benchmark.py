@@ -120,6 +120,7 @@ def run_scenes(spec: dict, scene_cfgs: list[dict]) -> tuple[dict, str]:
                 out = run_worker(dict(spec, **cfg, configs=[]), module="scene_worker")
                 results[cfg["name"]]["times"] += out["times"]
                 results[cfg["name"]]["first"].append(out["first"])
+                results[cfg["name"]]["blender"] = out["blender"]
                 print(f"[bench] scene round {r + 1}: {cfg['name']}: {out['times']}",
                       file=sys.stderr, flush=True)
     except BpyScriptError as err:
@@ -167,6 +168,12 @@ def shader_identity(spec: dict) -> str:
     return f"{path.name} (last commit {log or '?'}{', modified' if dirty else ''}, sha1 {digest})"
 
 
+def _bpy_version() -> str:
+    """The bpy version this Python would import, without importing it."""
+    from renders.bpy_process import bpy_version
+    return ".".join(map(str, bpy_version()))
+
+
 def measure(args) -> dict:
     """Render everything and return the payload that --json prints and --save writes."""
     spec = workload(args)
@@ -181,9 +188,12 @@ def measure(args) -> dict:
     table_rows = report.rows(spec["configs"], out["results"],
                              spec["resolution"] ** 2 * spec["samples"])
     scene_rows = report.scene_rows([c for c in chosen if c["kind"] == "scene"], scene_results)
-    return dict(about=describe(spec, out["blender"]) + " Shader: " + shader + ".",
+    # Blender's version from whichever worker ran (a scenes-only run has no noise worker)
+    blender = out.get("blender") or next(
+        (r["blender"] for r in scene_results.values() if "blender" in r), _bpy_version())
+    return dict(about=describe(spec, blender) + " Shader: " + shader + ".",
                 workload={k: v for k, v in spec.items() if k != "configs"},
-                blender=out["blender"], machine=machine(), rows=table_rows, scenes=scene_rows,
+                blender=blender, machine=machine(), rows=table_rows, scenes=scene_rows,
                 scenes_note=scene_note, targets=report.targets(table_rows))
 
 

@@ -52,3 +52,12 @@ def test_quick_benchmark_renders_every_configuration():
         assert line is not None, f"target {label!r} not printed"
         value = line.split(": ", 1)[1].split()[0]  # n/a where a tiny run measures <= 0
         assert value == "n/a" or math.isfinite(float(value)), line
+
+
+def test_a_scenes_only_run_prints_its_tables():
+    """--only naming just the scenes runs no noise worker: the report must not need one."""
+    proc = subprocess.run([sys.executable, str(REPO / "renders" / "benchmark.py"), "--quick",
+                           "--only", " scene"], capture_output=True, text=True, timeout=300,
+                          cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert "Production scenes (paper Table 2 style)" in proc.stdout

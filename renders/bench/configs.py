@@ -11,6 +11,7 @@ A configuration is a dict (it travels to the bpy worker as JSON):
 from __future__ import annotations
 
 from addon import vocabulary as vocab
+from renders import catalogue
 
 FEATURES = ("F1", "F2", "F3", "F4")
 HASHES = {c.identifier: c.code for c in vocab.HASH.choices}
@@ -99,25 +100,27 @@ def _noise_configs() -> list[dict]:
     return out
 
 
-SCENE_VARIANTS = (("uniform", "worley"), ("uniform", "optimal"), ("adaptive", "optimal"))
+# The paper's Table 2: every grid with both orders (and, below, every hash).
+SCENE_VARIANTS = (("uniform", "worley"), ("uniform", "optimal"), ("adaptive", "worley"),
+                  ("adaptive", "optimal"))
 
 
 def scene_name(scene: str, variant: str, traversal: str, hash_: str = "PCG") -> str:
     return f"{scene.capitalize()} scene, {variant} grid, {traversal} order, {hash_}"
 
 
-def scene_configs(scene_list=("rock", "flake")) -> list[dict]:
-    """Paper Table 2 style: uniform Worley, uniform optimal and adaptive, per scene."""
-    return [dict(name=scene_name(s, v, t), kind="scene", system="osl", scene=s, variant=v,
-                 traversal=t, hash="PCG", dims=3, feature=None)
-            for s in scene_list for v, t in SCENE_VARIANTS]
+def scene_configs(scene_list=catalogue.SCENES) -> list[dict]:
+    """Paper Table 2 style: each scene on both grids with both orders and every hash."""
+    return [dict(name=scene_name(s, v, t, h), kind="scene", system="osl", scene=s, variant=v,
+                 traversal=t, hash=h, dims=3, feature=None)
+            for s in scene_list for h in HASHES for v, t in SCENE_VARIANTS]
 
 
 def worley_counterpart(cfg: dict) -> str | None:
     """Name of the same Cellular configuration with Worley's order (the paper's baseline)."""
     if cfg["kind"] == "scene":
         return None if cfg["traversal"] == "worley" else scene_name(
-            cfg["scene"], "uniform", "worley", cfg["hash"])
+            cfg["scene"], cfg["variant"], "worley", cfg["hash"])
     if cfg["kind"] != "cellular" or cfg["traversal"] != "optimal":
         return None
     return cellular_name(cfg["dims"], cfg["feature"], "worley", cfg["hash"], cfg["depth"])
