@@ -178,7 +178,7 @@ def scene_rows(scene_cfgs: list[dict], results: dict) -> list[dict]:
 
 def scene_table(table_rows: list[dict]) -> str:
     header = ["Scene configuration", "first render s", "wall s", "CPU s",
-              "÷ uniform grid, Worley order"]
+              "÷ Worley order, same grid and hash"]
     body = [[r["name"], _fmt(r["first_render_s"]), _fmt(r["median_s"], 3), _fmt(r["cpu_s"], 3),
              _fmt(r["vs_worley"])] for r in table_rows]
     return markdown_table(header, body)
