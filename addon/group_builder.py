@@ -61,7 +61,8 @@ def ensure_interface(tree):
 
     for output in OUTPUTS:
         if ("OUTPUT", output.socket) not in existing:
-            _new_interface_socket(tree, output.socket, "OUTPUT", output.socket_type)
+            socket = _new_interface_socket(tree, output.socket, "OUTPUT", output.socket_type)
+            socket.description = output.description
     for setting in MENU_SETTINGS:
         if not setting.advanced:
             add_menu(setting)

@@ -243,7 +243,7 @@ VALUE_INPUTS: tuple[ValueInput, ...] = (VECTOR, W, SCALE, RANDOMNESS, EXPONENT, 
                                         DENSITY_OFFSET)
 VALUE_BY_PARAMETER = {v.parameter: v for v in VALUE_INPUTS}
 # The coordinates are the query, not settings.
-QUERY_PARAMETERS = ("Vector", "W")
+QUERY_PARAMETERS = (VECTOR.parameter, W.parameter)
 
 
 @dataclass(frozen=True)
@@ -272,6 +272,8 @@ SHADER_INPUTS: tuple[str, ...] = (
     "Vector", "W", "Scale", "Randomness", "Exponent", "Seed", "Dimensions", "Feature",
     "Metric", "Grid", "MaxDepth", "SplitProbability", "DensityGradient", "DensityOffset",
     "Hash", "Traversal")
+assert sorted(SHADER_INPUTS) == sorted([*MENU_BY_PARAMETER, *VALUE_BY_PARAMETER]), \
+    "SHADER_INPUTS must list every menu setting and value input once"
 
 
 def parameter(name: str) -> MenuSetting | ValueInput:
