@@ -7,7 +7,7 @@ the codes of addon/vocabulary.py (docs/design.md#menu-sockets).
 from __future__ import annotations
 
 from .recognise import find_socket
-from .vocabulary import MENU_BY_KEYWORD, MENU_SETTINGS, OUTPUTS, VALUE_INPUTS
+from .vocabulary import MENU_BY_KEYWORD, MENU_SETTINGS, OUTPUTS, VALUE_INPUTS, is_shown
 
 
 def get_settings(node) -> dict[str, str]:
@@ -47,10 +47,12 @@ def sync_visibility(node):
     settings = get_settings(node)
 
     def apply(socket, shown_when):
-        hide = shown_when is not None and settings[shown_when[0]] not in shown_when[1]
+        hide = not is_shown(shown_when, settings)
         if socket is not None and socket.hide != hide:
             socket.hide = hide
 
+    for setting in MENU_SETTINGS:
+        apply(find_socket(node.inputs, setting.socket), setting.shown_when)
     for value in VALUE_INPUTS:
         apply(find_socket(node.inputs, value.socket), value.shown_when)
     for output in OUTPUTS:

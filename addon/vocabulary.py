@@ -50,6 +50,9 @@ class MenuSetting:
     description: str
     advanced: bool = False   # sits in the collapsed "Advanced" panel
     reserved: tuple[Reserved, ...] = ()
+    # Conditions (menu keyword, identifiers), all of which must hold for the dropdown to
+    # show; () = always shown.
+    shown_when: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
     def choice(self, name: str) -> Choice:
         """The choice named by identifier, label or a documented alias (case-insensitive)."""
@@ -112,11 +115,11 @@ def _spelling(name) -> str:
 CHOICE_ALIASES = {"F2F1": "F2_F1", "F2_MINUS_F1": "F2_F1", "CHEBYSHEV": "CHEBYCHEV"}
 
 DIMENSIONS = MenuSetting("dimensions", "Dimensions", "Dimensions", "DIMENSIONS", (
+    Choice("1D", "1D", 1, "Cells along W alone"),
     Choice("2D", "2D", 2, "Cells on the plane of the vector's X and Y"),
     Choice("3D", "3D", 3, "Cells in space"),
     Choice("4D", "4D", 4, "Cells in space and W, e.g. for animation"),
-), "3D", "Number of dimensions of the cell grid",
-    reserved=(Reserved("1D", 1, "cells along W alone, as Voronoi Texture's 1D"),))
+), "3D", "Number of dimensions of the cell grid")
 
 FEATURE = MenuSetting("feature", "Feature", "Feature", "FEATURE", (
     Choice("F1", "F1", 0, "Distance to the closest feature point"),
@@ -124,18 +127,26 @@ FEATURE = MenuSetting("feature", "Feature", "Feature", "FEATURE", (
     Choice("F3", "F3", 2, "Distance to the third closest feature point"),
     Choice("F4", "F4", 3, "Distance to the fourth closest feature point"),
     Choice("F2_F1", "F2-F1", 4, "F2 minus F1: dark thin cell borders"),
-), "F1", "Which feature the Distance output reports", reserved=(
-    Reserved("SMOOTH_F1", 5, "Voronoi Texture's Smooth F1"),
-    Reserved("DISTANCE_TO_EDGE", 6, "Voronoi Texture's Distance to Edge, exact"),
-    Reserved("N_SPHERE_RADIUS", 7, "Voronoi Texture's N-Sphere Radius"),
-))
+    Choice("SMOOTH_F1", "Smooth F1", 5, "A smoothed F1: no creases where cells meet"),
+    Choice("DISTANCE_TO_EDGE", "Distance to Edge", 6,
+           "Euclidean distance to the nearest border between two cells, exact"),
+    Choice("N_SPHERE_RADIUS", "N-Sphere Radius", 7,
+           "Radius of the largest sphere around the closest point that holds no other point"),
+), "F1", "Which feature the Distance output reports")
+
+# The features Blender measures with the Euclidean metric whatever the Distance menu says.
+EUCLIDEAN_ONLY_FEATURES = ("DISTANCE_TO_EDGE", "N_SPHERE_RADIUS")
+METRIC_FEATURES = tuple(c.identifier for c in FEATURE.choices
+                        if c.identifier not in EUCLIDEAN_ONLY_FEATURES)
 
 DISTANCE = MenuSetting("distance", "Distance", "Metric", "METRIC", (
     Choice("EUCLIDEAN", "Euclidean", 0, "Straight-line distance"),
     Choice("MANHATTAN", "Manhattan", 1, "Sum of the absolute coordinate differences"),
     Choice("CHEBYCHEV", "Chebychev", 2, "Largest absolute coordinate difference"),
     Choice("MINKOWSKI", "Minkowski", 3, "Minkowski distance with the Exponent input"),
-), "EUCLIDEAN", "Distance metric between the shading point and feature points")
+), "EUCLIDEAN", "Distance metric between the shading point and feature points",
+    # 1D has one distance; Distance to Edge and N-Sphere Radius are Euclidean.
+    shown_when=(("dimensions", ("2D", "3D", "4D")), ("feature", METRIC_FEATURES)))
 
 GRID = MenuSetting("grid", "Grid", "Grid", "GRID", (
     Choice("UNIFORM", "Uniform", 0, "One feature point per unit cell"),
@@ -147,10 +158,11 @@ HASH = MenuSetting("hash", "Hash", "Hash", "HASH", (
     Choice("MCG", "Park-Miller MCG", 1, "Park-Miller multiplicative congruential generator"),
     Choice("PERMUTATION", "Permutation Table", 2,
            "Perlin-style permutation table hash (the paper's fastest)"),
-), "PCG", "Hash that places feature points (for benchmarks)", advanced=True, reserved=(
-    Reserved("BLENDER_5", 3, "Blender 5.x Voronoi Texture's hash and point placement"),
-    Reserved("BLENDER_4", 4, "Blender 4.x Voronoi Texture's hash and point placement"),
-))
+    Choice("BLENDER_5", "Blender 5", 3,
+           "Blender 5.x Voronoi Texture's hash and point placement: its pattern"),
+    Choice("BLENDER_4", "Blender 4", 4,
+           "Blender 4.x Voronoi Texture's hash and point placement: its pattern"),
+), "PCG", "Hash that places feature points", advanced=True)
 
 TRAVERSAL = MenuSetting("traversal", "Traversal", "Traversal", "TRAVERSAL", (
     Choice("OPTIMAL", "Optimal Order", 0, "The paper's optimal cell visiting order"),
@@ -173,8 +185,9 @@ class ValueInput:
     max_value: float | None = None
     subtype: str = "NONE"
     hide_value: bool = False
-    # (menu keyword, identifiers) for which the socket is shown; None = always shown.
-    shown_when: tuple[str, tuple[str, ...]] | None = None
+    # Conditions (menu keyword, identifiers), all of which must hold for the socket to
+    # show; () = always shown.
+    shown_when: tuple[tuple[str, tuple[str, ...]], ...] = ()
     clamp: tuple[float, float] | None = None   # what the shader clamps the value to
     if_not_finite: float | None = None         # what the shader takes for NaN/Inf
 
@@ -186,7 +199,7 @@ class ValueInput:
         """The value the shader uses (for vectors, per component)."""
         if self.osl_type in ("vector", "point"):
             return tuple(self._number(v) for v in value)
-        if self.osl_type == "int":
+        if self.osl_type in ("int", "bool"):
             value = int(value)
             return value if self.clamp is None else int(min(max(value, self.clamp[0]), self.clamp[1]))
         return self._number(value)
@@ -200,29 +213,53 @@ class ValueInput:
         return value
 
 
-SOCKET_TYPES = {"float": "NodeSocketFloat", "int": "NodeSocketInt",
+SOCKET_TYPES = {"float": "NodeSocketFloat", "int": "NodeSocketInt", "bool": "NodeSocketBool",
                 "vector": "NodeSocketVector", "point": "NodeSocketVector",
                 "color": "NodeSocketColor"}
 
-ADAPTIVE_ONLY = ("grid", ("ADAPTIVE",))
+def is_shown(shown_when, settings: dict) -> bool:
+    """Whether a socket with these conditions shows, for settings {keyword: identifier}."""
+    return all(settings[keyword] in identifiers for keyword, identifiers in shown_when)
+
+
+ADAPTIVE_ONLY = (("grid", ("ADAPTIVE",)),)
+NOT_RADIUS = tuple(c.identifier for c in FEATURE.choices if c.identifier != "N_SPHERE_RADIUS")
+FRACTAL = (("feature", NOT_RADIUS),)   # N-Sphere Radius has no octaves, as in Blender
 MAX_DEPTH = 4                 # adaptive levels 0..4: level-4 cell indices fit 32-bit ints
 EXPONENT_RANGE = (0.5, 16.0)  # Minkowski exponent clamp: bounded search, no float overflow
 COORD_LIMIT = float(2 ** 26)  # |Vector * Scale| clamp, in cells (see MAX_DEPTH)
 
 VECTOR = ValueInput("Vector", "Vector", "point", (0.0, 0.0, 0.0),
                     "Texture coordinate; unconnected means the object's generated coordinates",
-                    hide_value=True)
-W = ValueInput("W", "W", "float", 0.0, "Fourth coordinate (4D only)",
-               shown_when=("dimensions", ("4D",)))
+                    hide_value=True, shown_when=(("dimensions", ("2D", "3D", "4D")),))
+W = ValueInput("W", "W", "float", 0.0, "Fourth coordinate (4D), the only one in 1D",
+               shown_when=(("dimensions", ("1D", "4D")),))
 SCALE = ValueInput("Scale", "Scale", "float", 5.0, "Cells per unit of the vector",
                    -1000.0, 1000.0, if_not_finite=0.0)
+DETAIL = ValueInput("Detail", "Detail", "float", 0.0,
+                    "Octaves of cells at finer scales added on top (fractional: a blend)",
+                    0.0, 15.0, shown_when=FRACTAL, clamp=(0.0, 15.0), if_not_finite=0.0)
+ROUGHNESS = ValueInput("Roughness", "Roughness", "float", 0.5,
+                       "Weight of each octave relative to the one before", 0.0, 1.0, "FACTOR",
+                       shown_when=FRACTAL, clamp=(0.0, 1.0), if_not_finite=0.5)
+LACUNARITY = ValueInput("Lacunarity", "Lacunarity", "float", 2.0,
+                        "Scale of each octave relative to the one before", 0.0, 1000.0,
+                        shown_when=FRACTAL, clamp=(0.0, 1000.0), if_not_finite=2.0)
+SMOOTHNESS = ValueInput("Smoothness", "Smoothness", "float", 1.0,
+                        "How far the smoothing of Smooth F1 reaches", 0.0, 1.0, "FACTOR",
+                        shown_when=(("feature", ("SMOOTH_F1",)),), clamp=(0.0, 1.0),
+                        if_not_finite=1.0)
 RANDOMNESS = ValueInput("Randomness", "Randomness", "float", 1.0,
                         "How far feature points stray from the cell centres", 0.0, 1.0, "FACTOR",
                         clamp=(0.0, 1.0), if_not_finite=1.0)
 EXPONENT = ValueInput("Exponent", "Exponent", "float", 0.5,
                       f"Exponent of the Minkowski distance, clamped to {EXPONENT_RANGE[0]}.."
-                      f"{EXPONENT_RANGE[1]:g}", 0.0, 32.0, shown_when=("distance", ("MINKOWSKI",)),
+                      f"{EXPONENT_RANGE[1]:g}", 0.0, 32.0,
+                      shown_when=(("distance", ("MINKOWSKI",)), *DISTANCE.shown_when),
                       clamp=EXPONENT_RANGE, if_not_finite=1.0)
+NORMALIZE = ValueInput("Normalize", "Normalize", "bool", 0,
+                       "Divide by the largest possible value: the outputs stay within 0..1",
+                       shown_when=FRACTAL, clamp=(0, 1))
 SEED = ValueInput("Seed", "Seed", "int", 0, "Changes the random placement of points")
 MAX_DEPTH_INPUT = ValueInput("Max Depth", "MaxDepth", "int", 2,
                              "Most times a cell may split (adaptive)", 0, MAX_DEPTH,
@@ -238,7 +275,9 @@ DENSITY_OFFSET = ValueInput("Density Offset", "DensityOffset", "float", 1.0,
                             "Split probability scale at the origin, clamped to 0..1 (adaptive)",
                             shown_when=ADAPTIVE_ONLY, if_not_finite=1.0)
 
-VALUE_INPUTS: tuple[ValueInput, ...] = (VECTOR, W, SCALE, RANDOMNESS, EXPONENT, SEED,
+# In Voronoi Texture's order first, then ours.
+VALUE_INPUTS: tuple[ValueInput, ...] = (VECTOR, W, SCALE, DETAIL, ROUGHNESS, LACUNARITY,
+                                        SMOOTHNESS, EXPONENT, RANDOMNESS, NORMALIZE, SEED,
                                         MAX_DEPTH_INPUT, SPLIT_PROBABILITY, DENSITY_GRADIENT,
                                         DENSITY_OFFSET)
 VALUE_BY_PARAMETER = {v.parameter: v for v in VALUE_INPUTS}
@@ -252,7 +291,7 @@ class Output:
     parameter: str     # OSL output parameter
     osl_type: str
     description: str
-    shown_when: tuple[str, tuple[str, ...]] | None = None
+    shown_when: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
     @property
     def socket_type(self) -> str:
@@ -263,15 +302,18 @@ OUTPUTS: tuple[Output, ...] = (
     Output("Distance", "Distance", "float", "Distance of the chosen feature"),
     Output("Color", "Color", "color", "Random colour of the chosen point's cell"),
     Output("Position", "Position", "point", "Position of the chosen point, in Vector space"),
-    Output("W", "OutW", "float", "W of the chosen point (4D)", ("dimensions", ("4D",))),
+    Output("W", "OutW", "float", "W of the chosen point (1D, 4D)",
+           (("dimensions", ("1D", "4D")),)),
+    Output("Radius", "Radius", "float", "Radius of the N-Sphere (N-Sphere Radius)",
+           (("feature", ("N_SPHERE_RADIUS",)),)),
     Output("Random", "Random", "float", "Random value of the chosen point's cell"),
 )
 
 # The shader's input parameters in declaration order (the Script node's socket order).
 SHADER_INPUTS: tuple[str, ...] = (
-    "Vector", "W", "Scale", "Randomness", "Exponent", "Seed", "Dimensions", "Feature",
-    "Metric", "Grid", "MaxDepth", "SplitProbability", "DensityGradient", "DensityOffset",
-    "Hash", "Traversal")
+    "Vector", "W", "Scale", "Detail", "Roughness", "Lacunarity", "Smoothness", "Exponent",
+    "Randomness", "Normalize", "Seed", "Dimensions", "Feature", "Metric", "Grid", "MaxDepth",
+    "SplitProbability", "DensityGradient", "DensityOffset", "Hash", "Traversal")
 assert sorted(SHADER_INPUTS) == sorted([*MENU_BY_PARAMETER, *VALUE_BY_PARAMETER]), \
     "SHADER_INPUTS must list every menu setting and value input once"
 
@@ -289,9 +331,9 @@ def shader_defaults() -> dict:
 
 
 def shader_type(name: str) -> str:
-    """OSL type of a parameter: menus are ints."""
+    """OSL type of a parameter: menus and booleans are ints."""
     p = parameter(name)
-    return "int" if isinstance(p, MenuSetting) else p.osl_type
+    return "int" if isinstance(p, MenuSetting) or p.osl_type == "bool" else p.osl_type
 
 
 def snake(name: str) -> str:

@@ -731,7 +731,7 @@ float gap_term(int offset, float minus2, float minus1, float plus1, float plus2)
 
 
 def _literal(osl_type: str, value) -> str:
-    if osl_type == "int":
+    if osl_type in ("int", "bool"):
         return str(int(value))
     if osl_type in ("vector", "point", "color"):
         return f"{osl_type}({', '.join(f'{float(v):.1f}' for v in value)})"
@@ -749,7 +749,9 @@ def _parameter_declaration(name: str) -> str:
         default, help_text = spec.constant(spec.default), spec.help
     else:
         default, help_text = _literal(osl_type, spec.default), spec.description
-    return f'    {osl_type} {name} = {default}\n        [[ string help = "{help_text}" ]],'
+    # Cycles makes a Bool socket of an int with this widget.
+    widget = ', string widget = "boolean"' if getattr(spec, "osl_type", None) == "bool" else ""
+    return f'    {osl_type} {name} = {default}\n        [[ string help = "{help_text}"{widget} ]],'
 
 
 def _menu_code(setting: "vocab.MenuSetting") -> str:

@@ -142,8 +142,8 @@ class CaseDrawer:
         (e.g. Minkowski for Exponent): else most cases of such an input would test nothing."""
         wanted = {}
         for value in fuzzed:
-            if value.shown_when is not None:
-                wanted.setdefault(*value.shown_when)
+            for keyword, identifiers in value.shown_when:
+                wanted.setdefault(keyword, identifiers)
         return {keyword: self.pick(identifiers) for keyword, identifiers in wanted.items()
                 if self.rng.random() < 0.5}
 
