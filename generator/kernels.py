@@ -341,6 +341,14 @@ def box_value(P, q, x, level):
 
 
 @njit(cache=True)
+def leaf_color_random(P, x, level, color):
+    """Colour of leaf (x, level) into color[:3]; returns its random value."""
+    h = cell_hash(P.hash, x, P.d, level, P.seed, SALT_COLOR)
+    color[0], color[1], color[2] = h[0] * UNIT, h[1] * UNIT, h[2] * UNIT
+    return cell_hash(P.hash, x, P.d, level, P.seed, SALT_RANDOM)[0] * UNIT
+
+
+@njit(cache=True)
 def leaf_outputs(P, cells, levels):
     """Feature points (m, d), colours (m, 3) and random values (m,) of leaves."""
     m = cells.shape[0]
@@ -351,9 +359,7 @@ def leaf_outputs(P, cells, levels):
     for i in range(m):
         x[:P.d] = cells[i]
         feature_point(P, x, levels[i], points[i])
-        h = cell_hash(P.hash, x, P.d, levels[i], P.seed, SALT_COLOR)
-        colors[i, 0], colors[i, 1], colors[i, 2] = h[0] * UNIT, h[1] * UNIT, h[2] * UNIT
-        randoms[i] = cell_hash(P.hash, x, P.d, levels[i], P.seed, SALT_RANDOM)[0] * UNIT
+        randoms[i] = leaf_color_random(P, x, levels[i], colors[i])
     return points, colors, randoms
 
 

@@ -21,7 +21,10 @@ from numba import njit
 
 from . import kernels
 from .kernels import MAX_D, box_value, point_value, splits
-from .reference import CHEBYSHEV, EUCLIDEAN, MANHATTAN, Settings, n_searched
+from .kernels import MINKOWSKI
+from .reference import (BLENDER_EDGE_SEPARATION, BLENDER_HASHES, CHEBYSHEV,
+                        DISTANCE_TO_EDGE, EUCLIDEAN, MANHATTAN, N_SPHERE_RADIUS, Settings,
+                        n_searched)
 
 
 @njit(cache=True)
@@ -161,3 +164,169 @@ def brute_force(q: np.ndarray, s: Settings):
     visits = np.empty(m, np.int64)
     kernels.in_threads(_all, kernels.params(s, n), q, outputs=(best, cells, levels, visits))
     return best, cells, levels, visits
+
+
+# ---------------------------------------------------------------------------------------
+# Smooth F1, Distance to Edge, N-Sphere Radius by brute force (docs/features.md): every
+# leaf whose box is within the reach the feature needs, found from the brute-force F1
+# and F2 above, each formula evaluated over all of them in plain loops.
+
+@njit(cache=True)
+def _leaves_within(P, q, bound):
+    """Every leaf whose box value from q is <= bound: (cells (k, d), levels (k,))."""
+    d = P.d
+    c0 = np.floor(q).astype(np.int64)
+    if P.metric == EUCLIDEAN:
+        reach = np.sqrt(bound)
+    elif P.metric == MANHATTAN or P.metric == CHEBYSHEV:
+        reach = bound
+    else:
+        reach = bound ** (1.0 / P.p)
+    roots = _level0_cells(P, q, c0, int(np.floor(reach)) + 2, bound)
+    stack = roots.copy()
+    stack_levels = np.zeros(len(roots), np.int64)
+    top = len(roots)
+    leaves = np.empty((64, d), np.int64)
+    leaf_levels = np.empty(64, np.int64)
+    count = 0
+    x = np.zeros(MAX_D, np.int64)
+    while top > 0:
+        top -= 1
+        x[:d] = stack[top]
+        level = stack_levels[top]
+        if box_value(P, q, x, level) > bound:
+            continue
+        if splits(P, x, level):
+            while top + (1 << d) > len(stack):
+                stack = np.concatenate((stack, np.empty_like(stack)))
+                stack_levels = np.concatenate((stack_levels, np.empty_like(stack_levels)))
+            for c in range(1 << d):
+                for k in range(d):
+                    stack[top, k] = 2 * x[k] + ((c >> k) & 1)
+                stack_levels[top] = level + 1
+                top += 1
+            continue
+        if count == len(leaves):
+            leaves = np.concatenate((leaves, np.empty_like(leaves)))
+            leaf_levels = np.concatenate((leaf_levels, np.empty_like(leaf_levels)))
+        leaves[count] = x[:d]
+        leaf_levels[count] = level
+        count += 1
+    return leaves[:count], leaf_levels[:count]
+
+
+@njit(cache=True)
+def _value(P, diff):
+    acc = 0.0
+    for k in range(P.d):
+        acc = kernels.combine(P, acc, kernels.term(P, abs(diff[k])))
+    return acc
+
+
+@njit(cache=True)
+def _feature_one(P, q, feature, smoothness, separation, out_color, out_point):
+    """(distance, random, radius, tie) of one query; colour and point into the outputs.
+    tie: F1 and F2 are equal, so the nearest point (and N-Sphere Radius) is ambiguous."""
+    d = P.d
+    best = np.empty(2)
+    best_cells = np.empty((2, d), np.int64)
+    best_levels = np.empty(2, np.int64)
+    _one(P, q, best, best_cells, best_levels)  # P.n == 2
+    tie = best[1] - best[0] <= 1e-12 * max(1.0, best[1])
+    x = np.zeros(MAX_D, np.int64)
+    x[:d] = best_cells[0]
+    p1 = np.zeros(MAX_D)
+    kernels.feature_point(P, x, best_levels[0], p1)
+    random = kernels.leaf_color_random(P, x, best_levels[0], out_color)
+    out_point[:d] = p1[:d]
+    point = np.zeros(MAX_D)
+    if feature == N_SPHERE_RADIUS:
+        around = np.empty(2)
+        _one(P, p1[:d].copy(), around, best_cells, best_levels)
+        # p1 itself is at 0; an exact tie at 0 (another point at p1) leaves 0 too
+        return 0.0, random, np.sqrt(around[1]) / 2.0, tie
+    if P.metric == EUCLIDEAN:
+        f1 = np.sqrt(best[0])
+    elif P.metric == MINKOWSKI:
+        f1 = best[0] ** (1.0 / P.p)
+    else:
+        f1 = best[0]
+    if feature == DISTANCE_TO_EDGE:
+        x[:d] = best_cells[1]
+        kernels.feature_point(P, x, best_levels[1], point)
+        # E <= e_2 <= (d1 + d2) / 2: every point that can matter is within d1 + 2 e_2
+        reach = 2.0 * f1 + np.sqrt(best[1])
+        leaves, levels = _leaves_within(P, q, reach * reach * (1.0 + 1e-9))
+        edge = np.inf
+        for i in range(len(leaves)):
+            x[:d] = leaves[i]
+            kernels.feature_point(P, x, levels[i], point)
+            gap = 0.0
+            for k in range(d):
+                gap += (point[k] - p1[k]) ** 2
+            if gap <= separation or (levels[i] == best_levels[0]
+                                     and (leaves[i] == best_cells[0]).all()):
+                continue
+            to_point = 0.0
+            for k in range(d):
+                to_point += (point[k] - q[k]) ** 2
+            edge = min(edge, (to_point - f1 * f1) / (2.0 * np.sqrt(gap)))
+        return edge, random, 0.0, tie
+    # Smooth F1
+    if smoothness == 0.0:
+        return f1, random, 0.0, tie
+    reach = f1 + smoothness
+    leaves, levels = _leaves_within(P, q, kernels.term(P, reach) * (1.0 + 1e-9))
+    weight_sum = 1.0
+    color_sum = out_color.copy()
+    point_sum = p1[:d].copy()
+    random_sum = random
+    color = np.zeros(3)
+    diff = np.zeros(d)
+    for i in range(len(leaves)):
+        if levels[i] == best_levels[0] and (leaves[i] == best_cells[0]).all():
+            continue
+        x[:d] = leaves[i]
+        kernels.feature_point(P, x, levels[i], point)
+        for k in range(d):
+            diff[k] = point[k] - q[k]
+        value = _value(P, diff)
+        if P.metric == EUCLIDEAN:
+            dist = np.sqrt(value)
+        elif P.metric == MINKOWSKI:
+            dist = value ** (1.0 / P.p)
+        else:
+            dist = value
+        t = (dist - f1) / smoothness
+        if t >= 1.0:
+            continue
+        weight = (1.0 - t) ** 2
+        r = kernels.leaf_color_random(P, x, levels[i], color)
+        weight_sum += weight
+        color_sum += weight * color
+        point_sum += weight * point[:d]
+        random_sum += weight * r
+    out_color[:] = color_sum / weight_sum
+    out_point[:d] = point_sum / weight_sum
+    return f1 - smoothness / 4.0 * (weight_sum - 1.0), random_sum / weight_sum, 0.0, tie
+
+
+@njit(cache=True, nogil=True)
+def _features(P, qs, feature, smoothness, separation, distance, color, point, random, radius,
+              tie):
+    for i in range(qs.shape[0]):
+        distance[i], random[i], radius[i], tie[i] = _feature_one(
+            P, qs[i], feature, smoothness, separation, color[i], point[i])
+
+
+def brute_force_feature(q: np.ndarray, s: Settings) -> dict:
+    """Smooth F1, Distance to Edge or N-Sphere Radius (settings s, sanitised) at q:
+    distance, color, point (level-0 cell units), random, radius, and tie (F1 = F2)."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    m, d = q.shape
+    out = {"distance": np.zeros(m), "color": np.zeros((m, 3)), "point": np.zeros((m, d)),
+           "random": np.zeros(m), "radius": np.zeros(m), "tie": np.zeros(m, np.bool_)}
+    separation = BLENDER_EDGE_SEPARATION if s.hash in BLENDER_HASHES else 0.0
+    kernels.in_threads(_features, kernels.params(s, 2), q, s.feature, s.smoothness / 2.0,
+                       separation, outputs=tuple(out.values()))
+    return out

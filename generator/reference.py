@@ -31,10 +31,10 @@ from dataclasses import dataclass, field, make_dataclass, replace
 import numpy as np
 from numba import njit
 
-from . import kernels
+from . import hashes, kernels
 from .kernels import (MAX_D, box_value, from_chebyshev, insert, point_value, splits,
                       level_size)
-from .tables import tables
+from .tables import DIMENSIONS, tables
 
 from addon import vocabulary as vocab
 from addon.vocabulary import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH  # noqa: F401 (re-exported)
@@ -42,8 +42,29 @@ from addon.vocabulary import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH  # noqa: F40
 EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = (kernels.EUCLIDEAN, kernels.MANHATTAN,
                                               kernels.CHEBYSHEV, kernels.MINKOWSKI)
 F2_MINUS_F1 = vocab.FEATURE.code("F2_F1")
+SMOOTH_F1 = vocab.FEATURE.code("SMOOTH_F1")
+DISTANCE_TO_EDGE = vocab.FEATURE.code("DISTANCE_TO_EDGE")
+N_SPHERE_RADIUS = vocab.FEATURE.code("N_SPHERE_RADIUS")
+# Features computed from a second pass after the n nearest (docs/features.md).
+TWO_PASS_FEATURES = (SMOOTH_F1, DISTANCE_TO_EDGE, N_SPHERE_RADIUS)
+EUCLIDEAN_ONLY = tuple(vocab.FEATURE.code(f) for f in vocab.EUCLIDEAN_ONLY_FEATURES)
+BLENDER_HASHES = tuple(c.code for c in vocab.HASH.choices if c.identifier.startswith("BLENDER"))
+# Blender's Distance to Edge ignores a point this close to the nearest (squared, cells).
+BLENDER_EDGE_SEPARATION = 1e-4
 ADAPTIVE = vocab.GRID.code("ADAPTIVE")
+SUPPORTED_DIMENSIONS = tuple(DIMENSIONS)
+SUPPORTED_HASHES = tuple(sorted({vocab.HASH.code(name) for name, _ in hashes.HASHES
+                                 if any(c.identifier == name for c in vocab.HASH.choices)}))
 WORLEY = vocab.TRAVERSAL.code("WORLEY")
+
+# The search context (ctx, int64) and accumulators (acc, float64) of one query, indices:
+MODE, PHASE, FEATURE, QUERY_LEVEL, QUERY_LEAF, P1_LEVEL, P1_CELL, ONCE = 0, 1, 2, 3, 4, 8, 9, 13
+CTX_SIZE = 14
+# F1 distance (Smooth F1) or d1 (Distance to Edge), smoothness s, E, p1's point, then the
+# Smooth F1 sums: weight, colour, position, random.
+A_F1, A_S, A_EDGE, A_P1, A_WEIGHT, A_COLOR, A_POSITION, A_RANDOM, A_SEPARATION = (
+    0, 1, 2, 3, 7, 8, 11, 15, 16)
+ACC_SIZE = 17
 
 
 def _settings_fields():
@@ -65,11 +86,18 @@ def sanitize(s) -> "Settings":
              for name in vocab.shader_defaults()}
     if clean["grid"] != ADAPTIVE:
         clean["max_depth"] = 0
+    if clean["feature"] in EUCLIDEAN_ONLY:
+        clean["metric"] = EUCLIDEAN
     return replace(s, **clean)
 
 
 def n_searched(feature: int) -> int:
-    return 2 if feature == F2_MINUS_F1 else feature + 1
+    """How many nearest points the first pass finds."""
+    if feature == SMOOTH_F1:
+        return 1
+    if feature in (F2_MINUS_F1, DISTANCE_TO_EDGE, N_SPHERE_RADIUS):
+        return 2
+    return feature + 1
 
 
 def query_points(vectors, w, s: Settings) -> np.ndarray:
@@ -121,11 +149,97 @@ class Search:
 # ------------------------------------------------------------- one query, compiled ------
 
 @njit(cache=True)
+def _distance(P, value):
+    """Distance from a metric value."""
+    if P.metric == EUCLIDEAN:
+        return np.sqrt(value)
+    if P.metric == MINKOWSKI:
+        return value ** (1.0 / P.p)
+    return value
+
+
+@njit(cache=True)
+def _point_cell(P, x, level, L, out):
+    """The level-L cell that holds the feature point of leaf (x, level), into out[:d]."""
+    if level >= L:
+        for k in range(P.d):
+            out[k] = x[k] >> (level - L)
+        return
+    point = np.zeros(MAX_D)
+    kernels.feature_point(P, x, level, point)
+    for k in range(P.d):
+        out[k] = np.int64(np.floor(point[k] * (1 << L)))
+
+
+@njit(cache=True)
+def _in_neighborhood(P, cell, ctx):
+    """Whether a cell at the query's leaf level is the own leaf or one of its neighbors
+    (offsets -2..2, not a corner)."""
+    far, corner = 0, True
+    for k in range(P.d):
+        o = abs(cell[k] - ctx[QUERY_LEAF + k])
+        far = max(far, o)
+        corner = corner and o == 2
+    return far <= 2 and not corner
+
+
+@njit(cache=True)
+def _radius_visit(P, q, x, level, value, B):
+    """A point of the fixed-radius pass (Smooth F1, Distance to Edge): within the bound
+    (best[n - 1]) and not the nearest point p1."""
+    best, best_cells, best_levels, visits, ctx, acc = B
+    if value >= best[P.n - 1]:
+        return
+    if level == ctx[P1_LEVEL]:
+        same = True
+        for k in range(P.d):
+            same = same and x[k] == ctx[P1_CELL + k]
+        if same:
+            return
+    point = np.zeros(MAX_D)
+    kernels.feature_point(P, x, level, point)
+    if ctx[FEATURE] == DISTANCE_TO_EDGE:
+        separation = 0.0
+        for k in range(P.d):
+            separation += (point[k] - acc[A_P1 + k]) ** 2
+        if separation <= acc[A_SEPARATION]:
+            return
+        edge = (value - acc[A_F1] * acc[A_F1]) / (2.0 * np.sqrt(separation))
+        if edge < acc[A_EDGE]:
+            acc[A_EDGE] = edge
+            bound = acc[A_F1] + 2.0 * edge
+            best[P.n - 1] = bound * bound
+        return
+    # Smooth F1: on the adaptive grid a coarse leaf is reached through several cells;
+    # it counts once, through the cell that holds its point (see _visit_neighbor).
+    if P.depth > 0 and ctx[PHASE] == 1 and ctx[ONCE]:
+        cell = np.zeros(MAX_D, np.int64)
+        _point_cell(P, x, level, ctx[QUERY_LEVEL], cell)
+        if _in_neighborhood(P, cell, ctx):
+            return  # counted in the neighborhood
+    t = (_distance(P, value) - acc[A_F1]) / acc[A_S]
+    weight = max(0.0, 1.0 - t) ** 2
+    color = np.zeros(3)
+    random = kernels.leaf_color_random(P, x, level, color)
+    acc[A_WEIGHT] += weight
+    for k in range(3):
+        acc[A_COLOR + k] += weight * color[k]
+    for k in range(P.d):
+        acc[A_POSITION + k] += weight * point[k]
+    acc[A_RANDOM] += weight * random
+
+
+@njit(cache=True)
 def _candidate(P, q, x, level, B):
-    """Compute the point of leaf (x, level) and insert it among the n best."""
-    best, best_cells, best_levels, visits = B
+    """Compute the point of leaf (x, level): insert it among the n best, or (fixed-radius
+    pass) accumulate it."""
+    best, best_cells, best_levels, visits, ctx, acc = B
     visits[0] += 1
-    insert(best, best_cells, best_levels, point_value(P, q, x, level), x, level, P.d)
+    value = point_value(P, q, x, level)
+    if ctx[MODE] == 0:
+        insert(best, best_cells, best_levels, value, x, level, P.d)
+    else:
+        _radius_visit(P, q, x, level, value, B)
 
 
 @njit(cache=True)
@@ -173,6 +287,14 @@ def _visit_neighbor(P, q, x, level, child_order, frame, B, path, next_child, anc
         for i in range(P.d):
             ancestor[i] = x[i] >> (level - k)
         if not splits(P, ancestor, k):
+            ctx = B[4]
+            if ctx[MODE] == 1 and ctx[FEATURE] == SMOOTH_F1 and ctx[ONCE]:
+                # count a coarse leaf once: through the cell that holds its point
+                cell = np.zeros(MAX_D, np.int64)
+                _point_cell(P, ancestor, k, level, cell)
+                for i in range(P.d):
+                    if cell[i] != x[i]:
+                        return
             _candidate(P, q, ancestor, k, B)
             return
     _visit_cell(P, q, x, level, child_order, frame, B, path, next_child)
@@ -215,6 +337,11 @@ def _search_one(P, q, worley, exact, T, B, S):
     size = level_size(level)
     for k in range(d):
         u[k] = q[k] * (1 << level) - cell[k]
+    ctx = B[4]
+    ctx[PHASE] = 0
+    ctx[QUERY_LEVEL] = level
+    for k in range(d):
+        ctx[QUERY_LEAF + k] = cell[k]
     _candidate(P, q, cell, level, B)
     _canonical_frame(P, u, perm, signs, a, frame)
 
@@ -251,6 +378,7 @@ def _search_one(P, q, worley, exact, T, B, S):
     outside = min(1.5 - a[d - 1], 2.5 - a[0]) * size
     if not exact or best[P.n - 1] <= from_chebyshev(P, outside):
         return
+    ctx[PHASE] = 1
     m0 = 1.0
     for k in range(d):
         cell[k] = np.int64(np.floor(q[k]))
@@ -300,23 +428,116 @@ def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child,
             _visit_cell(P, q, x, 0, child_order, frame, B, path, next_child)
 
 
+@njit(cache=True)
+def _scratch(P):
+    frame = np.zeros((2, MAX_D), np.int64)
+    identity_frame = np.zeros((2, MAX_D), np.int64)
+    for k in range(MAX_D):
+        identity_frame[0, k] = k
+    identity_order = np.arange(1 << P.d)
+    return (np.zeros(MAX_D, np.int64), np.zeros(MAX_D, np.int64), np.zeros(MAX_D),
+            np.zeros(MAX_D, np.int64), np.zeros(MAX_D, np.int64), np.zeros(MAX_D), frame,
+            identity_frame, identity_order, np.zeros((P.depth + 2, MAX_D), np.int64),
+            np.zeros(P.depth + 2, np.int64), np.zeros(MAX_D, np.int64),
+            np.zeros(MAX_D, np.int64))
+
+
 @njit(cache=True, nogil=True)
 def _search_all(P, qs, worley, exact, T, best, cells, levels, visits):
-    d = P.d
     for i in range(qs.shape[0]):
         counter = np.zeros(1, np.int64)
-        frame = np.zeros((2, MAX_D), np.int64)
-        identity_frame = np.zeros((2, MAX_D), np.int64)
-        for k in range(MAX_D):
-            identity_frame[0, k] = k
-        identity_order = np.arange(1 << d)
-        S = (np.zeros(MAX_D, np.int64), np.zeros(MAX_D, np.int64), np.zeros(MAX_D),
-             np.zeros(MAX_D, np.int64), np.zeros(MAX_D, np.int64), np.zeros(MAX_D), frame,
-             identity_frame, identity_order, np.zeros((P.depth + 2, MAX_D), np.int64),
-             np.zeros(P.depth + 2, np.int64), np.zeros(MAX_D, np.int64),
-             np.zeros(MAX_D, np.int64))
-        B = (best[i], cells[i], levels[i], counter)
-        _search_one(P, qs[i], worley, exact, T, B, S)
+        B = (best[i], cells[i], levels[i], counter, np.zeros(CTX_SIZE, np.int64),
+             np.zeros(ACC_SIZE))
+        _search_one(P, qs[i], worley, exact, T, B, _scratch(P))
+        visits[i] = counter[0]
+
+
+@njit(cache=True)
+def _leaf_of(B, slot, x):
+    best, best_cells, best_levels = B[0], B[1], B[2]
+    for k in range(best_cells.shape[1]):
+        x[k] = best_cells[slot, k]
+    return best_levels[slot]
+
+
+@njit(cache=True, nogil=True)
+def _features_all(P, qs, worley, exact, T, feature, smoothness, separation, once, distance,
+                  color, point, random, radius, visits):
+    """Smooth F1, Distance to Edge, N-Sphere Radius: the n nearest (pass 1), then the
+    second pass (docs/features.md). Outputs per query; point in level-0 cell units."""
+    d = P.d
+    x = np.zeros(MAX_D, np.int64)
+    p1 = np.zeros(MAX_D)
+    for i in range(qs.shape[0]):
+        q = qs[i]
+        counter = np.zeros(1, np.int64)
+        ctx = np.zeros(CTX_SIZE, np.int64)
+        acc = np.zeros(ACC_SIZE)
+        ctx[FEATURE] = feature
+        ctx[ONCE] = once
+        B = (np.full(P.n, np.inf), np.zeros((P.n, d), np.int64), np.full(P.n, -1, np.int64),
+             counter, ctx, acc)
+        S = _scratch(P)
+        _search_one(P, q, worley, exact, T, B, S)
+        level1 = _leaf_of(B, 0, x)
+        kernels.feature_point(P, x, level1, p1)
+        random[i] = kernels.leaf_color_random(P, x, level1, color[i])
+        for k in range(d):
+            point[i, k] = p1[k]
+        ctx[P1_LEVEL] = level1
+        for k in range(d):
+            ctx[P1_CELL + k] = x[k]
+        first = B[0][0]
+        radius[i] = 0.0
+        if feature == N_SPHERE_RADIUS:
+            # the nearest point to p1 other than p1: a second query centred at p1
+            B2 = (np.full(P.n, np.inf), np.zeros((P.n, d), np.int64),
+                  np.full(P.n, -1, np.int64), counter, np.zeros(CTX_SIZE, np.int64),
+                  np.zeros(ACC_SIZE))
+            _search_one(P, p1[:d].copy(), worley, exact, T, B2, S)
+            same = B2[2][0] == level1
+            for k in range(d):
+                same = same and B2[1][0, k] == x[k]
+            slot = 1 if same else 0
+            radius[i] = np.sqrt(B2[0][slot]) / 2.0
+            distance[i] = 0.0
+        elif feature == DISTANCE_TO_EDGE:
+            d1 = np.sqrt(first)
+            acc[A_F1] = d1
+            acc[A_SEPARATION] = separation
+            for k in range(d):
+                acc[A_P1 + k] = p1[k]
+            acc[A_EDGE] = np.inf
+            ctx[MODE] = 1
+            bound = np.full(P.n, np.inf)
+            # E from the second point, then every point that can beat it
+            B2 = (bound, B[1], B[2], counter, ctx, acc)
+            level2 = _leaf_of(B, 1, x)
+            _radius_visit(P, q, x, level2, B[0][1], B2)
+            _search_one(P, q, worley, exact, T, B2, S)
+            distance[i] = acc[A_EDGE]
+        else:  # Smooth F1
+            f1 = _distance(P, first)
+            distance[i] = f1
+            if smoothness > 0.0:
+                acc[A_F1] = f1
+                acc[A_S] = smoothness
+                acc[A_WEIGHT] = 1.0
+                for k in range(3):
+                    acc[A_COLOR + k] = color[i, k]
+                for k in range(d):
+                    acc[A_POSITION + k] = p1[k]
+                acc[A_RANDOM] = random[i]
+                ctx[MODE] = 1
+                bound = np.full(P.n, kernels.term(P, f1 + smoothness))
+                _search_one(P, q, worley, exact, T, (bound, B[1], B[2], counter, ctx, acc), S)
+                weight = acc[A_WEIGHT]
+                distance[i] = f1 - smoothness / 4.0 * (weight - 1.0)
+                for k in range(3):
+                    color[i, k] = acc[A_COLOR + k] / weight
+                for k in range(d):
+                    point[i, k] = acc[A_POSITION + k] / weight
+                random[i] = acc[A_RANDOM] / weight
         visits[i] = counter[0]
 
 
@@ -326,15 +547,140 @@ def search(q: np.ndarray, s: Settings, *, exact: bool = True) -> Search:
     m, d = q.shape
     n = n_searched(s.feature)
     P = kernels.params(s, n)
-    T = tables(d)
-    table_arrays = (T.canonical_order.astype(np.int64), T.neighbors.astype(np.int64),
-                    int(T.n_primaries), T.depth_orders.astype(np.int64),
-                    T.worley_order.astype(np.int64))
+    table_arrays = _table_arrays(d)
     found = Search(np.full((m, n), np.inf), np.zeros((m, n, d), np.int64),
                    np.full((m, n), -1, np.int64), np.zeros(m, np.int64), P)
     kernels.in_threads(_search_all, P, q, s.traversal == WORLEY, exact, table_arrays,
                        outputs=(found.best, found.cells, found.levels, found.visits))
     return found
+
+
+def _table_arrays(d: int):
+    T = tables(d)
+    return (T.canonical_order.astype(np.int64), T.neighbors.astype(np.int64),
+            int(T.n_primaries), T.depth_orders.astype(np.int64),
+            T.worley_order.astype(np.int64))
+
+
+def two_pass(q: np.ndarray, s: Settings, *, exact: bool = True,
+             count_coarse_leaves_once: bool = True) -> dict:
+    """Smooth F1, Distance to Edge or N-Sphere Radius of settings s (sanitised) at q:
+    distance, color, point (level-0 cell units), random, radius, visits.
+    count_coarse_leaves_once=False drops the rule that counts a coarse leaf of the
+    adaptive grid once in Smooth F1's fixed-radius pass (a test shows it matters)."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    m, d = q.shape
+    P = kernels.params(s, n_searched(s.feature))
+    out = {"distance": np.zeros(m), "color": np.zeros((m, 3)), "point": np.zeros((m, d)),
+           "random": np.zeros(m), "radius": np.zeros(m), "visits": np.zeros(m, np.int64)}
+    separation = BLENDER_EDGE_SEPARATION if s.hash in BLENDER_HASHES else 0.0
+    kernels.in_threads(_features_all, P, q, s.traversal == WORLEY, exact, _table_arrays(d),
+                       s.feature, s.smoothness / 2.0, separation,
+                       int(count_coarse_leaves_once), outputs=tuple(out.values()))
+    return out
+
+
+def octave(q: np.ndarray, s: Settings, *, exact: bool = True) -> dict:
+    """One octave's outputs at q (cell units): distance, color, point (cell units),
+    random, radius."""
+    if s.feature in TWO_PASS_FEATURES:
+        return two_pass(q, s, exact=exact)
+    found = search(q, s, exact=exact)
+    metric = Metric(s.metric, s.exponent)
+    dist = metric.distance(found.best)
+    if s.feature == F2_MINUS_F1:
+        distance, slot = dist[:, 1] - dist[:, 0], 0
+    else:
+        distance, slot = dist[:, -1], -1
+    points, color, rand = kernels.leaf_outputs(
+        found.params, np.ascontiguousarray(found.cells[:, slot]),
+        np.ascontiguousarray(found.levels[:, slot]))
+    return {"distance": distance, "color": color, "point": points, "random": rand,
+            "radius": np.zeros(len(q)), "visits": found.visits}
+
+
+def max_distance(s: Settings) -> float:
+    """What Normalize divides the distance by (docs/features.md#normalize): Blender's
+    scale, the distance of the vector (0.5 + 0.5 Randomness) (1, .., 1) in the metric,
+    times n for F_n; 0.5 + 0.5 Randomness for Distance to Edge."""
+    half = 0.5 + 0.5 * s.randomness
+    if s.feature == DISTANCE_TO_EDGE:
+        return half
+    metric = Metric(s.metric, s.exponent)
+    base = float(metric.distance(metric.value(np.full((1, s.dimensions), half)))[0])
+    factor = {vocab.FEATURE.code(f"F{n}"): float(n) for n in (2, 3, 4)}.get(s.feature, 1.0)
+    return base * factor
+
+
+def _mix(a, b, t):
+    return a * (1.0 - t) + b * t
+
+
+def _safe_divide(a, b):
+    return a / b if b != 0.0 else a * 0.0
+
+
+def fractal(q: np.ndarray, s: Settings, *, exact: bool = True) -> dict:
+    """Octaves of settings s at q (cell units), combined as Blender's Fractal Voronoi
+    (node_fractal_voronoi.h): outputs in cell units of the first octave but Position."""
+    f32 = np.float32
+    detail, roughness, lacunarity = float(s.detail), float(s.roughness), float(s.lacunarity)
+    zero_input = detail == 0.0 or roughness == 0.0 or s.feature == N_SPHERE_RADIUS
+    last = 0 if zero_input else int(np.ceil(detail))
+    edge = s.feature == DISTANCE_TO_EDGE
+    max_dist = max_distance(s)
+    m, d = q.shape
+    distance = np.full(m, 8.0 if edge else 0.0)
+    color, random = np.zeros((m, 3)), np.zeros(m)
+    point = np.zeros((m, d))
+    amplitude, max_amplitude, color_amplitude = 1.0, (max_dist if edge else 0.0), 0.0
+    octave_scale = f32(1.0)
+    q32 = q.astype(f32)
+    radius = np.zeros(m)
+    for i in range(last + 1):
+        qi = q32 * octave_scale
+        qi = np.where(np.isfinite(qi), qi, f32(0.0))
+        qi = np.clip(qi, -COORD_LIMIT, COORD_LIMIT).astype(np.float64)
+        scaled = f32(f32(s.scale) * octave_scale)
+        o = octave(qi, replace(s, scale=float(scaled)), exact=exact)
+        radius = o["radius"]
+        position = _safe_divide(o["point"], float(octave_scale))
+        if zero_input:
+            distance, color, random, point = o["distance"], o["color"], o["random"], o["point"]
+            max_amplitude = color_amplitude = 1.0
+            if edge:
+                max_amplitude = max_dist
+            break
+        if i <= detail:
+            t = 1.0
+            next_amplitude = amplitude
+        else:
+            t = detail - np.floor(detail)
+            if t == 0.0:
+                continue
+        if edge:
+            lerp_amplitude = _mix(max_amplitude, _safe_divide(max_dist, float(octave_scale)),
+                                  amplitude)
+            max_amplitude = _mix(max_amplitude, lerp_amplitude, t)
+            lerp = _mix(distance, np.minimum(distance, _safe_divide(o["distance"], float(octave_scale))),
+                        amplitude)
+            distance = _mix(distance, np.minimum(distance, lerp), t) if t != 1.0 else lerp
+        else:
+            max_amplitude = _mix(max_amplitude, max_amplitude + amplitude, t)
+            distance = _mix(distance, distance + o["distance"] * amplitude, t)
+        color_amplitude = _mix(color_amplitude, color_amplitude + amplitude, t)
+        color = _mix(color, color + o["color"] * amplitude, t)
+        random = _mix(random, random + o["random"] * amplitude, t)
+        point = _mix(point, _mix(point, position, amplitude), t)
+        if i <= detail:
+            octave_scale = f32(octave_scale * f32(lacunarity))
+            amplitude *= roughness
+    if s.normalize:
+        distance = distance / (max_amplitude if edge else max_amplitude * max_dist)
+        color = color / color_amplitude
+        random = random / color_amplitude
+    return {"distance": distance, "color": color, "point": point, "random": random,
+            "radius": radius}
 
 
 def outputs(found: Search, s: Settings) -> dict:
@@ -361,4 +707,21 @@ def evaluate(vectors, w, settings: Settings, *, exact: bool = True) -> dict:
     """Shader outputs for Vector inputs (N, 3) and W inputs (N,), like the OSL node."""
     s = sanitize(settings)
     q = query_points(vectors, w, s)
-    return outputs(search(q, s, exact=exact), s)
+    f = fractal(q, s, exact=exact)
+    d = s.dimensions
+    point = _safe_divide(f["point"], float(np.float32(s.scale)))
+    position = np.zeros((len(q), 3))
+    position[:, : min(d, 3)] = point[:, : min(d, 3)]
+    out = {"distance": f["distance"], "color": f["color"], "position": position,
+           "w": point[:, 3] if d == 4 else np.zeros(len(q)), "random": f["random"],
+           "radius": f["radius"]}
+    if s.hash in BLENDER_HASHES and s.feature in (DISTANCE_TO_EDGE, N_SPHERE_RADIUS):
+        # Blender sets only Distance (Distance to Edge) or Radius (N-Sphere Radius); the
+        # others keep their defaults (Position: the shading point, here the Vector).
+        out["color"] = np.zeros((len(q), 3))
+        out["position"] = np.asarray(vectors, dtype=np.float64).reshape(-1, 3).copy()
+        out["w"] = np.zeros(len(q))
+        out["random"] = np.zeros(len(q))
+    if s.feature == N_SPHERE_RADIUS:
+        out["distance"] = np.zeros(len(q))
+    return out

@@ -21,7 +21,7 @@ import pytest
 
 import generator.reference as reference
 from addon import vocabulary as vocab
-from generator.oracle import brute_force
+from generator.oracle import brute_force, brute_force_feature
 from generator.reference import Settings, query_points, sanitize, search
 from generator.stats import random_queries
 from generator.tables import tables
@@ -34,7 +34,14 @@ HASH_CODES = [choice.code for choice in vocab.HASH.choices]
 FEATURES = [choice.code for choice in vocab.FEATURE.choices]
 METRICS = [choice.code for choice in vocab.DISTANCE.choices]
 MINKOWSKI = reference.MINKOWSKI
-CASES = [(d, f, m, g) for d in (2, 3, 4) for f in FEATURES for m in METRICS for g in (0, 1)]
+EUCLIDEAN_ONLY = [vocab.FEATURE.code(f) for f in vocab.EUCLIDEAN_ONLY_FEATURES]
+# Distance to Edge and N-Sphere Radius are Euclidean whatever the metric: one case each.
+# 1D is the other dimensions' templates at d = 1 (its cases join when the reference has it).
+DIMENSIONS = [c.code for c in vocab.DIMENSIONS.choices if c.code in reference.SUPPORTED_DIMENSIONS]
+CASES = [(d, f, m, g) for d in DIMENSIONS for f in FEATURES for m in METRICS for g in (0, 1)
+         if f not in EUCLIDEAN_ONLY or m == 0]
+# Hashes the reference implements (the Blender hashes join when they land).
+HASH_CODES = [c for c in HASH_CODES if c in reference.SUPPORTED_HASHES]
 
 
 def _stratified(rng, batches: int) -> np.ndarray:
@@ -61,6 +68,7 @@ def batch_settings(case, batches: int, seed: int) -> list:
             split_probability=float(split[b]), density_gradient=gradient,
             density_offset=float(rng.uniform(0.3, 1.0)) if b % 2 else 1.0,
             randomness=float(randomness), scale=float(scale[b]),
+            smoothness=(0.0, 1.0, float(rng.random()))[b % 3],
             hash=HASH_CODES[b % len(HASH_CODES)], seed=int(rng.integers(-1000, 1000)))))
     return out
 
@@ -92,10 +100,31 @@ def wrong_queries(found, truth) -> np.ndarray:
     return np.nonzero((found.best != truth).any(axis=1))[0]
 
 
+# Smooth F1, Distance to Edge and N-Sphere Radius sum or compare in another order than
+# the brute force: their outputs agree to this (float64, cell units).
+FEATURE_TOLERANCE = 1e-9
+
+
+def wrong_features(found: dict, truth: dict) -> tuple[np.ndarray, float]:
+    """Queries whose second-pass outputs differ from brute force, and the worst distance
+    error. A tie of F1 and F2 makes the nearest point ambiguous: N-Sphere Radius and the
+    nearest point's outputs are then not compared."""
+    bad = np.zeros(len(truth["tie"]), bool)
+    for key in ("distance", "color", "point", "random", "radius"):
+        diff = np.abs(found[key] - truth[key]).reshape(len(bad), -1).max(axis=1)
+        bad |= ~(diff <= FEATURE_TOLERANCE * np.maximum(1.0, np.abs(truth[key]).reshape(
+            len(bad), -1).max(axis=1)))
+    bad &= ~truth["tie"]
+    worst = float(np.abs(found["distance"] - truth["distance"])[bad].max()) if bad.any() else 0.0
+    return np.nonzero(bad)[0], worst
+
+
 def _check(s, q):
     """Both traversals equal brute force at q: (wrong count, worst distance error)."""
     truth = brute_force(q, s)[0]
     metric = reference.Metric(s.metric, s.exponent)
+    two_pass = s.feature in reference.TWO_PASS_FEATURES
+    feature_truth = brute_force_feature(q, s) if two_pass else None
     wrong, worst, message = 0, 0.0, ""
     for traversal in (0, 1):
         found = search(q, dataclasses.replace(s, traversal=traversal))
@@ -106,6 +135,18 @@ def _check(s, q):
             wrong += len(bad)
             message = message or (f"traversal {traversal}, {s}: q={q[bad[0]].tolist()}: "
                                   f"{found.best[bad[0]]} != {truth[bad[0]]}")
+        if two_pass:
+            outputs = reference.two_pass(q, dataclasses.replace(s, traversal=traversal))
+            bad, error = wrong_features(outputs, feature_truth)
+            worst = max(worst, error)
+            wrong += len(bad)
+            if len(bad):
+                i = bad[0]
+                message = message or (
+                    f"traversal {traversal}, {s}: q={q[i].tolist()}: "
+                    + ", ".join(f"{k} {np.asarray(outputs[k][i]).tolist()} != "
+                                f"{np.asarray(feature_truth[k][i]).tolist()}"
+                                for k in ("distance", "color", "point", "random", "radius")))
     return wrong, worst, message
 
 
@@ -128,6 +169,30 @@ def test_traversals_equal_brute_force(case):
              "grid": case[3], "queries": QUERIES, "wrong": wrong, "worst": worst,
              "seconds": seconds}))
     assert wrong == 0, f"{wrong} of {2 * QUERIES} searches differ from brute force: {first}"
+
+
+def test_every_offered_choice_has_cases():
+    """No offered feature, metric or grid is left without a case (an empty list would
+    pass silently); dimensions and hashes the reference does not have yet are listed."""
+    assert {c[1] for c in CASES} == set(FEATURES)
+    assert {c[2] for c in CASES} == set(METRICS) and {c[3] for c in CASES} == {0, 1}
+    assert DIMENSIONS and HASH_CODES
+    missing = ({c.code for c in vocab.DIMENSIONS.choices} - set(DIMENSIONS),
+               {c.code for c in vocab.HASH.choices} - set(HASH_CODES))
+    print(f"not in the reference yet: dimensions {missing[0]}, hashes {missing[1]}")
+
+
+def test_a_smooth_f1_that_counts_a_coarse_leaf_twice_is_caught(monkeypatch):
+    """The brute force notices the adaptive grid's duplicate visits of a coarse leaf in
+    the fixed-radius pass: a reference without the once-per-leaf rule (rings count every
+    leaf) differs from it."""
+    s = sanitize(Settings(dimensions=2, feature=reference.SMOOTH_F1, grid=1, max_depth=3,
+                          split_probability=0.7, scale=1.0))
+    q = query_points(*random_queries(400, 3), s)
+    truth = brute_force_feature(q, s)
+    assert len(wrong_features(reference.two_pass(q, s), truth)[0]) == 0
+    doubled = reference.two_pass(q, s, count_coarse_leaves_once=False)
+    assert len(wrong_features(doubled, truth)[0]) > 0
 
 
 def test_the_draws_cover_every_range():
