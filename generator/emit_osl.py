@@ -235,6 +235,16 @@ struct Nearest {{
     int cell_x_1, cell_y_1, cell_z_1, cell_w_1;
     int cell_x_2, cell_y_2, cell_z_2, cell_w_2;
     int cell_x_3, cell_y_3, cell_z_3, cell_w_3;
+    // The second pass (Smooth F1, Distance to Edge, N-Sphere Radius; docs/features.md):
+    // pass 2 once it runs; the nearest point p1 (leaf, offset from the query); F1 (Smooth
+    // F1) or d1 (Distance to Edge); E so far; Smooth F1's weighted sums.
+    int pass;
+    int p1_level, p1_cell_x, p1_cell_y, p1_cell_z, p1_cell_w;
+    float p1_delta_x, p1_delta_y, p1_delta_z, p1_delta_w;
+    float f1, edge, weight;
+    color color_sum;
+    point position_sum;
+    float w_sum, random_sum;
 }};
 
 // Where the search is: the own leaf, the neighborhood (position in the order), the
@@ -261,6 +271,15 @@ float nth_value(int n, Nearest nearest)
     if (n == 3)
         return nearest.value_2;
     return nearest.value_3;
+}}
+
+// The bound of a fixed-radius pass, where the walk reads F_n (slot n - 1; every slot).
+void set_bound(float bound, output Nearest nearest)
+{{
+    nearest.value_0 = bound;
+    nearest.value_1 = bound;
+    nearest.value_2 = bound;
+    nearest.value_3 = bound;
 }}
 """
 
@@ -325,7 +344,14 @@ float metric_value_{d}d(CellularSettings settings, {_params(d, "float", "delta_"
 """
 
 
+# Initial values of a Nearest, in its fields' order.
+NEAREST_INIT = ", ".join(["BIG"] * 4 + ["-1"] * 4 + ["0"] * 16 + ["1"] + ["-1"] + ["0"] * 4
+                         + ["0.0"] * 4 + ["0.0", "BIG", "0.0"]
+                         + ["color(0.0)", "point(0.0)", "0.0", "0.0"])
+
+
 def _dimension_osl(d: int) -> str:
+    nearest_init = NEAREST_INIT
     T = tables(d)
     n_children = 1 << d
     words = _child_words(d)
@@ -336,8 +362,6 @@ def _dimension_osl(d: int) -> str:
     gap_terms = [f"gap_term(offset_{a}, query.gap_minus2_{a}, query.gap_minus1_{a}, "
                  f"query.gap_plus1_{a}, query.gap_plus2_{a})" for a in AXES[:d]]
     ring_block = " * ".join(["side"] * d)
-    # one argument per line; a name, since Python 3.11's f-strings take no backslash
-    point_offset_break = ",\n" + " " * 24
     ring_strides = {a: "walk.index" + (f" / {' / '.join(['side'] * i)}" if i else "")
                     for i, a in enumerate(AXES[:d])}
     if d in REGION_TABLE_DIMENSIONS:
@@ -361,14 +385,107 @@ def _dimension_osl(d: int) -> str:
     return f"""
 // ---- {d}D ---------------------------------------------------------------------------
 {_metric(d)}{_insert(d)}
-// Metric value of the distance from the query to the feature point of leaf (cell, level).
-float point_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
+// Offset from the query to the feature point of leaf (cell, level), cell-local.
+void point_delta_{d}d(CellularSettings settings, Query query, {cell_params}, int level,
+                     {_params(d, "output float", "delta_")})
 {{
     int hash_x, hash_y, hash_z, hash_w;
     cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT,
                   hash_x, hash_y, hash_z, hash_w);
     float size = level_size(level);
-    return metric_value_{d}d(settings, {_axes(d, lambda a: f"level0_offset(cell_{a}, query.cell_{a}, level, jitter(settings, hash_{a}), size, query.local_{a})", point_offset_break)});
+{_axes(d, lambda a: f"    delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter(settings, hash_{a}), size, query.local_{a});")}
+}}
+
+// Metric value of the distance from the query to the feature point of leaf (cell, level).
+float point_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
+{{
+    float {_names(d, "delta_")};
+    point_delta_{d}d(settings, query, {cells}, level, {_names(d, "delta_")});
+    return metric_value_{d}d(settings, {_names(d, "delta_")});
+}}
+
+// Colour, feature point (cells of the octave), W and random value of leaf (cell, level).
+void leaf_attributes_{d}d(CellularSettings settings, {cell_params}, int level,
+                         output color cell_color, output point position,
+                         output float position_w, output float random)
+{{
+    int hash_x, hash_y, hash_z, hash_w;
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
+    float size = level_size(level);
+{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter(settings, hash_{a})) * size;")}
+    position = point({", ".join([f"point_{a}" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
+    position_w = {"point_w" if d == 4 else "0.0"};
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, hash_x, hash_y, hash_z, hash_w);
+    cell_color = color(float(hash_x) * UNIT, float(hash_y) * UNIT, float(hash_z) * UNIT);
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
+    random = float(hash_x) * UNIT;
+}}
+
+// The cell at level `target` that holds the feature point of leaf (cell, level).
+void point_cell_{d}d(CellularSettings settings, {cell_params}, int level, int target,
+                    {_params(d, "output int", "out_")})
+{{
+    if (level >= target) {{
+{_axes(d, lambda a: f"        out_{a} = cell_{a} >> (level - target);")}
+        return;
+    }}
+    int hash_x, hash_y, hash_z, hash_w;
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
+    float steps = float(1 << (target - level));
+{_axes(d, lambda a: f"    out_{a} = (cell_{a} << (target - level)) + int(floor(jitter(settings, hash_{a}) * steps));")}
+}}
+
+// Whether a cell at the query's leaf level is the own leaf or a neighbor (not a corner).
+int in_neighborhood_{d}d(Query query, {cell_params})
+{{
+{_axes(d, lambda a: f"    int far_{a} = abs(cell_{a} - query.leaf_{a});")}
+    return {_nested("max", [f"far_{a}" for a in AXES[:d]])} <= 2 && !({_axes(d, lambda a: f"far_{a} == 2", " && ")});
+}}
+
+// The fixed-radius pass (Smooth F1, Distance to Edge) visits a point: within the bound
+// (slot n - 1 holds it), not the nearest point p1.
+void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_params},
+                      int level, output Nearest nearest)
+{{
+    float {_names(d, "delta_")};
+    point_delta_{d}d(settings, query, {cells}, level, {_names(d, "delta_")});
+    float value = metric_value_{d}d(settings, {_names(d, "delta_")});
+    if (value >= nth_value(settings.n, nearest))
+        return;
+    if (level == nearest.p1_level && {_axes(d, lambda a: f"cell_{a} == nearest.p1_cell_{a}", " && ")})
+        return;
+    if (settings.feature == FEATURE_DISTANCE_TO_EDGE) {{
+        float separation = {_axes(d, lambda a: f"(delta_{a} - nearest.p1_delta_{a}) * (delta_{a} - nearest.p1_delta_{a})", " + ")};
+        if (separation <= settings.edge_separation)
+            return;
+        float edge = (value - nearest.f1 * nearest.f1) / (2.0 * sqrt(separation));
+        if (edge < nearest.edge) {{
+            nearest.edge = edge;
+            float bound = nearest.f1 + 2.0 * edge;  // no farther point can beat E
+            set_bound(bound * bound, nearest);
+        }}
+        return;
+    }}
+    // Smooth F1: a coarse leaf of the adaptive grid counts once, through the cell that
+    // holds its point: in the rings only if that cell is outside the neighborhood.
+    if (settings.depth > 0 && walk.phase == WALK_RINGS) {{
+        int {_names(d, "home_")};
+        point_cell_{d}d(settings, {cells}, level, query.level, {_names(d, "home_")});
+        if (in_neighborhood_{d}d(query, {_names(d, "home_")}))
+            return;
+    }}
+    float t = (metric_distance(settings, value) - nearest.f1) / settings.smoothness;
+    float weight = max(0.0, 1.0 - t);
+    weight *= weight;
+    color cell_color;
+    point position;
+    float position_w, random;
+    leaf_attributes_{d}d(settings, {cells}, level, cell_color, position, position_w, random);
+    nearest.weight += weight;
+    nearest.color_sum += weight * cell_color;
+    nearest.position_sum += weight * position;
+    nearest.w_sum += weight * position_w;
+    nearest.random_sum += weight * random;
 }}
 
 // Metric value of the distance from the query to the box of cell (cell, level).
@@ -394,9 +511,13 @@ int splits_{d}d(CellularSettings settings, {cell_params}, int level)
 }}
 
 // Consider the point of leaf (cell, level).
-void visit_leaf_{d}d(CellularSettings settings, Query query, {cell_params}, int level,
-                    output Nearest nearest)
+void visit_leaf_{d}d(CellularSettings settings, Query query, Walk walk, {cell_params},
+                    int level, output Nearest nearest)
 {{
+    if (settings.two_pass == TWO_PASS_RADIUS && nearest.pass == 2) {{
+        radius_visit_{d}d(settings, query, walk, {cells}, level, nearest);
+        return;
+    }}
     float value = point_value_{d}d(settings, query, {cells}, level);
     if (value >= nth_value(settings.n, nearest))
         return;
@@ -417,14 +538,23 @@ int child_bits_{d}d(Query query, int order_at, int child_index)
 }}
 
 // Cell (cell, level) at the query's leaf level on the adaptive grid: 1 with the leaf to
-// visit (the cell, or the coarser leaf that holds it), or 0 when the cell splits, its
-// subtree then set up in the walk.
-int leaf_or_subtree_{d}d(CellularSettings settings, {_params(d, "output int", "cell_")},
-                        output int level, int order_at, output Walk walk)
+// visit (the cell, or the coarser leaf that holds it), 0 when the cell splits, its
+// subtree then set up in the walk, or -1 when the coarser leaf counts elsewhere.
+int leaf_or_subtree_{d}d(CellularSettings settings, Nearest nearest,
+                        {_params(d, "output int", "cell_")}, output int level, int order_at,
+                        output Walk walk)
 {{
     for (int coarse = 0; coarse <= level; coarse++) {{
 {_axes(d, lambda a: f"        int ancestor_{a} = cell_{a} >> (level - coarse);")}
         if (!splits_{d}d(settings, {_names(d, "ancestor_")}, coarse)) {{
+            if (settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1
+                && nearest.pass == 2 && coarse < level) {{
+                // Smooth F1 counts a coarse leaf once: through the cell holding its point
+                int {_names(d, "home_")};
+                point_cell_{d}d(settings, {_names(d, "ancestor_")}, coarse, level, {_names(d, "home_")});
+                if ({_axes(d, lambda a: f"home_{a} != cell_{a}", " || ")})
+                    return -1;
+            }}
 {_axes(d, lambda a: f"            cell_{a} = ancestor_{a};")}
             level = coarse;
             return 1;
@@ -577,27 +707,28 @@ int next_leaf_{d}d(CellularSettings settings, Query query, Nearest nearest, outp
             return 0;
         if (settings.depth == 0)  // uniform grid: every cell is a leaf (OSL drops the rest)
             return 1;
-        if (leaf_or_subtree_{d}d(settings, {cells}, level, order_at, walk))
+        if (leaf_or_subtree_{d}d(settings, nearest, {cells}, level, order_at, walk) == 1)
             return 1;
     }}
     return 0;
 }}
 
-// Locate the query's leaf and prepare its symmetry and gap terms.
-Query prepare_query_{d}d(CellularSettings settings, {_params(d, "float", "coord_")})
+// Locate the leaf of the query at `local` in level-0 cell `cell` and prepare its
+// symmetry and gap terms.
+Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "float", "local_")})
 {{
     Query query;
-{_axes(d, lambda a: f"    query.cell_{a} = int(floor(coord_{a}));")}
-{_axes(d, lambda a: f"    query.local_{a} = coord_{a} - float(query.cell_{a});")}
+{_axes(d, lambda a: f"    query.cell_{a} = cell_{a};")}
+{_axes(d, lambda a: f"    query.local_{a} = local_{a};")}
 {_axes(d, lambda a: f"    query.leaf_{a} = query.cell_{a};")}
     int level = 0;
     while (level < settings.depth && splits_{d}d(settings, {leaf_cells}, level)) {{
         level += 1;
-{_axes(d, lambda a: f"        query.leaf_{a} = int(floor(coord_{a} * float(1 << level)));")}
+{_axes(d, lambda a: f"        query.leaf_{a} = (cell_{a} << level) + int(floor(local_{a} * float(1 << level)));")}
     }}
     query.level = level;
     float size = level_size(level);
-{_axes(d, lambda a: f"    float leaf_local_{a} = coord_{a} * float(1 << level) - float(query.leaf_{a});")}
+{_axes(d, lambda a: f"    float leaf_local_{a} = local_{a} * float(1 << level) - floor(local_{a} * float(1 << level));")}
     // canonical frame: axes by |u - 1/2| descending, ties lower axis first
 {_axes(d, lambda a: f"    float half_{a} = abs(leaf_local_{a} - 0.5);")}
 {_axes(d, lambda a: f"    query.rank_{a} = " + " + ".join([f"(half_{b} >= half_{a})" for b in AXES[:AXES.index(a)]] + [f"(half_{b} > half_{a})" for b in AXES[AXES.index(a) + 1:d]]) + ";")}
@@ -612,44 +743,111 @@ Query prepare_query_{d}d(CellularSettings settings, {_params(d, "float", "coord_
     return query;
 }}
 
-// The n nearest points to the query.
-void search_{d}d(CellularSettings settings, Query query, output Nearest nearest)
+// Start the second pass after the n nearest (docs/features.md): keep p1, then either a
+// query centred at p1 (N-Sphere Radius) or a fixed bound (Smooth F1: F1 + s; Distance to
+// Edge: d1 + 2 E, E from the second point, shrinking as E does).
+void second_pass_{d}d(CellularSettings settings, output Query query, output Nearest nearest)
+{{
+    nearest.pass = 2;
+{_axes(d, lambda a: f"    int cell_{a} = nearest.cell_{a}_0;")}
+    int level = nearest.level_0;
+{_axes(d, lambda a: f"    nearest.p1_cell_{a} = cell_{a};")}
+    nearest.p1_level = level;
+    point_delta_{d}d(settings, query, {cells}, level, {_names(d, "nearest.p1_delta_")});
+    if (settings.two_pass == TWO_PASS_QUERY) {{
+        int hash_x, hash_y, hash_z, hash_w;
+        cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
+        float size = level_size(level);
+{_axes(d, lambda a: f"        int home_{a} = cell_{a} >> level;")}
+{_axes(d, lambda a: f"        float local_{a} = (float(cell_{a} - (home_{a} << level)) + jitter(settings, hash_{a})) * size;")}
+        query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_names(d, "local_")});
+{_axes(d, lambda a: f"        nearest.cell_{a}_0 = 0;")}
+        nearest.value_0 = BIG; nearest.value_1 = BIG; nearest.value_2 = BIG; nearest.value_3 = BIG;
+        nearest.level_0 = -1; nearest.level_1 = -1; nearest.level_2 = -1; nearest.level_3 = -1;
+        return;
+    }}
+    float bound;
+    if (settings.feature == FEATURE_DISTANCE_TO_EDGE) {{
+        nearest.f1 = sqrt(nearest.value_0);
+        float {_names(d, "second_")};
+        point_delta_{d}d(settings, query, {_axes(d, lambda a: f"nearest.cell_{a}_1", ", ")}, nearest.level_1, {_names(d, "second_")});
+        float separation = {_axes(d, lambda a: f"(second_{a} - nearest.p1_delta_{a}) * (second_{a} - nearest.p1_delta_{a})", " + ")};
+        nearest.edge = separation > settings.edge_separation
+            ? (nearest.value_1 - nearest.value_0) / (2.0 * sqrt(separation)) : BIG;
+        bound = min(nearest.f1 + 2.0 * nearest.edge, 1e15);
+        bound *= bound;
+    }} else {{  // Smooth F1
+        nearest.f1 = metric_distance(settings, nearest.value_0);
+        leaf_attributes_{d}d(settings, {cells}, level, nearest.color_sum, nearest.position_sum,
+                            nearest.w_sum, nearest.random_sum);
+        nearest.weight = 1.0;
+        bound = chebyshev_bound(settings, nearest.f1 + settings.smoothness);
+    }}
+    set_bound(bound, nearest);
+}}
+
+// The n nearest points to the query, then the second pass if the feature has one.
+void search_{d}d(CellularSettings settings, output Query query, output Nearest nearest)
 {{
     Walk walk = {{ WALK_OWN_LEAF, 0, 0, 0, -1, 0, {", ".join(["0"] * 4)}, 0, -1 }};
     int {cells}, level;
     // one visit site: OSL inlines it once (small code, quick to optimise and JIT)
-    while (next_leaf_{d}d(settings, query, nearest, walk, {cells}, level))
-        visit_leaf_{d}d(settings, query, {cells}, level, nearest);
+    while (1) {{
+        if (!next_leaf_{d}d(settings, query, nearest, walk, {cells}, level)) {{
+            if (settings.two_pass == TWO_PASS_NONE || nearest.pass == 2)
+                break;
+            second_pass_{d}d(settings, query, nearest);
+            walk.phase = WALK_OWN_LEAF;
+            walk.position = 0;
+            walk.ring = 0;
+            walk.index = 0;
+            walk.top = -1;
+            walk.stack = 0;
+            walk.order_at = -1;
+            continue;
+        }}
+        visit_leaf_{d}d(settings, query, walk, {cells}, level, nearest);
+    }}
 }}
 
 void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
                   output float distance, output color cell_color, output point position,
-                  output float position_w, output float random)
+                  output float position_w, output float random, output float radius)
 {{
-    Query query = prepare_query_{d}d(settings, {_names(d, "coord_")});
-    Nearest nearest = {{ BIG, BIG, BIG, BIG, -1, -1, -1, -1,
-                        0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 }};
+{_axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));")}
+    Query query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_axes(d, lambda a: f"coord_{a} - float(home_{a})", ", ")});
+    Nearest nearest = {{ {nearest_init} }};
     search_{d}d(settings, query, nearest);
+    radius = 0.0;
     int n = settings.n;
-    if (settings.feature == FEATURE_F2_F1) {{
+    if (settings.two_pass != TWO_PASS_NONE) {{
+        n = 0;  // p1
+        if (settings.feature == FEATURE_DISTANCE_TO_EDGE)
+            distance = nearest.edge;
+        else if (settings.feature == FEATURE_N_SPHERE_RADIUS) {{
+            // the second query's nearest is p1 itself: the next one is the other point
+            int is_p1 = nearest.level_0 == nearest.p1_level && {_axes(d, lambda a: f"nearest.cell_{a}_0 == nearest.p1_cell_{a}", " && ")};
+            radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0) / 2.0;
+            distance = 0.0;
+        }} else
+            distance = nearest.f1 - settings.smoothness / 4.0 * (nearest.weight - 1.0);
+    }} else if (settings.feature == FEATURE_F2_F1) {{
         distance = metric_distance(settings, nearest.value_1) - metric_distance(settings, nearest.value_0);
         n = 1;
     }} else {{
         distance = metric_distance(settings, nth_value(n, nearest));
     }}
-    // the reported leaf: slot n - 1
-{_axes(d, lambda a: f"    int cell_{a} = n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3));")}
-    int level = n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3));
-    int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
-    float size = level_size(level) * settings.inv_scale;
-{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter(settings, hash_{a})) * size;")}
-    position = point({", ".join([f"point_{a}" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
-    position_w = {"point_w" if d == 4 else "0.0"};
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, hash_x, hash_y, hash_z, hash_w);
-    cell_color = color(float(hash_x) * UNIT, float(hash_y) * UNIT, float(hash_z) * UNIT);
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
-    random = float(hash_x) * UNIT;
+    if (settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1) {{
+        cell_color = nearest.color_sum / nearest.weight;
+        position = nearest.position_sum / nearest.weight;
+        position_w = nearest.w_sum / nearest.weight;
+        random = nearest.random_sum / nearest.weight;
+        return;
+    }}
+    // the reported leaf: slot n - 1, or p1
+{_axes(d, lambda a: f"    int cell_{a} = n == 0 ? nearest.p1_cell_{a} : (n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3)));")}
+    int level = n == 0 ? nearest.p1_level : (n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3)));
+    leaf_attributes_{d}d(settings, {cells}, level, cell_color, position, position_w, random);
 }}
 """
 
@@ -674,9 +872,14 @@ struct CellularSettings {
     float inv_scale;
     int seed;
     int ring_limit;        // bound of the exactness search, in level-0 rings
+    int two_pass;          // TWO_PASS_*: the feature's second pass (docs/features.md)
+    float smoothness;      // Smooth F1's s = clamp(Smoothness, 0, 1) / 2
+    float edge_separation; // Distance to Edge ignores points this close to p1 (squared)
 };
 
 float level_size(int level) { return 1.0 / float(1 << level); }
+
+float safe_div(float a, float b) { return b != 0.0 ? a / b : 0.0; }
 
 // Offset along one axis from the query to (cell + fraction) * size, where cell is at
 // `level` and the query at `local` in its level-0 cell: the integer part first, so it
@@ -803,6 +1006,10 @@ def _constants() -> str:
         ("WALK_NEIGHBORHOOD", 1, ""),
         ("WALK_RINGS", 2, ""),
         ("WALK_DONE", 3, ""),
+        ("TWO_PASS_NONE", 0, "second passes: none (F1-F4, F2-F1, Smooth F1 with s = 0)"),
+        ("TWO_PASS_RADIUS", 1, "every point within a bound (Smooth F1, Distance to Edge)"),
+        ("TWO_PASS_QUERY", 2, "a second query at the nearest point (N-Sphere Radius)"),
+        ("BLENDER_EDGE_SEPARATION", "1e-4", "Blender's Distance to Edge skips points this close"),
     ] + [(f"NEIGHBORS_{d}D", tables(d).n_neighbors, "size of the radius-2 neighborhood" if d == 2 else "")
          for d in DIMENSIONS]
     return "".join(f"#define {name} {value}" + (f"  // {why}" if why else "") + "\n"
@@ -826,8 +1033,12 @@ shader {SHADER_NAME}(
     // Settings outside their range: the rules of addon/vocabulary.py.
     CellularSettings settings;
     settings.feature = {_menu_code(m["Feature"])};
-    settings.n = settings.feature == FEATURE_F2_F1 ? 2 : settings.feature + 1;
-    settings.metric = {_menu_code(m["Metric"])};
+    int feature = settings.feature;
+    int edge = feature == FEATURE_DISTANCE_TO_EDGE;
+    int two_points = feature == FEATURE_F2_F1 || edge || feature == FEATURE_N_SPHERE_RADIUS;
+    settings.n = two_points ? 2 : (feature == FEATURE_SMOOTH_F1 ? 1 : feature + 1);
+    settings.metric = (edge || feature == FEATURE_N_SPHERE_RADIUS) ? METRIC_EUCLIDEAN
+        : {_menu_code(m["Metric"])};
     settings.exponent = {_value_code(v["Exponent"])};
     settings.hash = {_menu_code(m["Hash"])};
     settings.traversal = {_menu_code(m["Traversal"])};
@@ -841,28 +1052,127 @@ shader {SHADER_NAME}(
     settings.density_offset = {_value_code(v["DensityOffset"])};
     settings.randomness = {_value_code(v["Randomness"])};
     float scale = {_value_code(v["Scale"])};
-    settings.inv_scale = scale != 0.0 ? 1.0 / scale : 0.0;
     settings.seed = Seed;
+    settings.smoothness = ({_value_code(v["Smoothness"])}) / 2.0;
+    settings.two_pass = (edge || (feature == FEATURE_SMOOTH_F1 && settings.smoothness > 0.0))
+        ? TWO_PASS_RADIUS : (feature == FEATURE_N_SPHERE_RADIUS ? TWO_PASS_QUERY : TWO_PASS_NONE);
+    int blender_hash = settings.hash == HASH_BLENDER_5 || settings.hash == HASH_BLENDER_4;
+    settings.edge_separation = blender_hash ? BLENDER_EDGE_SEPARATION : 0.0;
     int dims = {_menu_code(m["Dimensions"])};
     float bound_exponent = settings.metric == METRIC_EUCLIDEAN ? 2.0
         : (settings.metric == METRIC_MANHATTAN ? 1.0
            : (settings.metric == METRIC_CHEBYCHEV ? 1e30 : settings.exponent));
     settings.ring_limit = int(floor(2.0 * pow(float(dims), 1.0 / bound_exponent))) + 2;
 
+    // Octaves (Detail, Roughness, Lacunarity, Normalize) combined as Blender's Fractal
+    // Voronoi (docs/features.md#octaves); N-Sphere Radius has none.
+    float detail = {_value_code(v["Detail"])};
+    float roughness = {_value_code(v["Roughness"])};
+    float lacunarity = {_value_code(v["Lacunarity"])};
+    int zero_input = detail == 0.0 || roughness == 0.0 || feature == FEATURE_N_SPHERE_RADIUS;
+    int last_octave = zero_input ? 0 : int(ceil(detail));
+    float half = 0.5 + 0.5 * settings.randomness;
+    float max_distance = edge ? half : metric_distance(settings,
+        settings.metric == METRIC_CHEBYCHEV ? half : float(dims) * chebyshev_bound(settings, half))
+        * (feature == FEATURE_F2 ? 2.0 : (feature == FEATURE_F3 ? 3.0 : (feature == FEATURE_F4 ? 4.0 : 1.0)));
+
     point coords = Vector;
     if (!isconnected(Vector))
         getattribute("geom:generated", coords);
     float query[4];
-    for (int i = 0; i < 4; i++) {{
+    for (int i = 0; i < 4; i++)
         query[i] = (i < 3 ? coords[i] : W) * scale;
-        query[i] = isfinite(query[i]) ? clamp(query[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
+    float amplitude = 1.0;
+    float max_amplitude = edge ? max_distance : 0.0;
+    float color_amplitude = 0.0;
+    float octave_scale = 1.0;
+    float total_distance = edge ? 8.0 : 0.0;
+    color cell_color = color(0.0);
+    point position = point(0.0);
+    float position_w = 0.0;
+    float total_random = 0.0;
+    for (int octave = 0; octave <= last_octave; octave++) {{
+        float coord[4];
+        for (int i = 0; i < 4; i++) {{
+            coord[i] = query[i] * octave_scale;
+            coord[i] = isfinite(coord[i]) ? clamp(coord[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
+        }}
+        float octave_cells = scale * octave_scale;  // the density gradient stays in Vector space
+        settings.inv_scale = octave_cells != 0.0 ? 1.0 / octave_cells : 0.0;
+        float octave_distance, octave_w, octave_random;
+        color octave_color;
+        point octave_position;
+        if (dims == DIMENSIONS_2D)
+            cellular_2d(settings, coord[0], coord[1], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
+        else if (dims == DIMENSIONS_4D)
+            cellular_4d(settings, coord[0], coord[1], coord[2], coord[3], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
+        else
+            cellular_3d(settings, coord[0], coord[1], coord[2], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
+        if (zero_input) {{
+            total_distance = octave_distance;
+            cell_color = octave_color;
+            position = octave_position;
+            position_w = octave_w;
+            total_random = octave_random;
+            max_amplitude = edge ? max_distance : 1.0;
+            color_amplitude = 1.0;
+            break;
+        }}
+        // Blender's position / octave scale (0 where the scale is 0: Lacunarity 0)
+        point scaled_position = octave_scale != 0.0 ? octave_position / octave_scale : point(0.0);
+        float scaled_w = safe_div(octave_w, octave_scale);
+        float scaled_distance = safe_div(octave_distance, octave_scale);
+        float scaled_max = safe_div(max_distance, octave_scale);
+        if (octave <= detail) {{
+            if (edge) {{
+                max_amplitude = mix(max_amplitude, scaled_max, amplitude);
+                total_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
+            }} else {{
+                max_amplitude += amplitude;
+                total_distance += octave_distance * amplitude;
+            }}
+            color_amplitude += amplitude;
+            cell_color += octave_color * amplitude;
+            total_random += octave_random * amplitude;
+            position = mix(position, scaled_position, amplitude);
+            position_w = mix(position_w, scaled_w, amplitude);
+            octave_scale *= lacunarity;
+            amplitude *= roughness;
+        }} else {{
+            float remainder = detail - floor(detail);  // the fractional last octave
+            if (edge) {{
+                float lerp_amplitude = mix(max_amplitude, scaled_max, amplitude);
+                max_amplitude = mix(max_amplitude, lerp_amplitude, remainder);
+                float lerp_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
+                total_distance = mix(total_distance, min(total_distance, lerp_distance), remainder);
+            }} else {{
+                max_amplitude = mix(max_amplitude, max_amplitude + amplitude, remainder);
+                total_distance = mix(total_distance, total_distance + octave_distance * amplitude, remainder);
+            }}
+            color_amplitude = mix(color_amplitude, color_amplitude + amplitude, remainder);
+            cell_color = mix(cell_color, cell_color + octave_color * amplitude, remainder);
+            total_random = mix(total_random, total_random + octave_random * amplitude, remainder);
+            position = mix(position, mix(position, scaled_position, amplitude), remainder);
+            position_w = mix(position_w, mix(position_w, scaled_w, amplitude), remainder);
+        }}
     }}
-    if (dims == DIMENSIONS_2D)
-        cellular_2d(settings, query[0], query[1], Distance, Color, Position, OutW, Random);
-    else if (dims == DIMENSIONS_4D)
-        cellular_4d(settings, query[0], query[1], query[2], query[3], Distance, Color, Position, OutW, Random);
-    else
-        cellular_3d(settings, query[0], query[1], query[2], Distance, Color, Position, OutW, Random);
+    if ({_value_code(v["Normalize"])}) {{
+        total_distance /= edge ? max_amplitude : max_amplitude * max_distance;
+        cell_color /= color_amplitude;
+        total_random /= color_amplitude;
+    }}
+    Distance = feature == FEATURE_N_SPHERE_RADIUS ? 0.0 : total_distance;
+    Color = cell_color;
+    Position = scale != 0.0 ? position / scale : point(0.0);  // Blender's safe_divide
+    OutW = safe_div(position_w, scale);
+    Random = total_random;
+    if (blender_hash && (edge || feature == FEATURE_N_SPHERE_RADIUS)) {{
+        // Blender sets only Distance or Radius: the others keep their defaults
+        Color = color(0.0);
+        Position = P;
+        OutW = 0.0;
+        Random = 0.0;
+    }}
 }}
 """
 

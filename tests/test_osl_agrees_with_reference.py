@@ -36,21 +36,53 @@ EXHAUSTIVE_BATCH = 24          # combinations per render in the exhaustive run
 MAX_TIE_FRACTION = 1e-3
 
 
+def _supported(combo: dict) -> bool:
+    """Whether the reference has the combination's dimension and hash yet (1D and the
+    Blender hashes land from another branch; until then their cases are left out)."""
+    from addon import vocabulary as vocab
+    from generator.reference import SUPPORTED_DIMENSIONS, SUPPORTED_HASHES
+    return (combo.get("Dimensions", vocab.DIMENSIONS.default_code) in SUPPORTED_DIMENSIONS
+            and combo.get("Hash", vocab.HASH.default_code) in SUPPORTED_HASHES)
+
+
+def fractal_combinations() -> list:
+    """Octaves (Detail with a fractional last octave, Roughness, Lacunarity, Normalize)
+    for every feature, dimension and grid, a few metrics; Detail 0 with Roughness 0.5
+    and Detail 3 with Roughness 0 take Blender's single-octave rule."""
+    from addon import vocabulary as vocab
+    combos = []
+    for i, (dim, feature) in enumerate(itertools.product(
+            [c.code for c in vocab.DIMENSIONS.choices], [c.code for c in vocab.FEATURE.choices])):
+        combos.append({"Dimensions": dim, "Feature": feature, "Grid": i % 2,
+                       "Metric": (i // 2) % 4, "Exponent": 1.5, "Detail": (2.5, 1.0, 3.7)[i % 3],
+                       "Roughness": (0.6, 0.8, 0.4)[i % 3], "Lacunarity": (2.2, 1.7, 3.0)[i % 3],
+                       "Normalize": i % 2, "Smoothness": 0.8, "Seed": i % 5})
+    combos.append({"Dimensions": 3, "Feature": 0, "Detail": 3.0, "Roughness": 0.0})
+    combos.append({"Dimensions": 2, "Feature": 6, "Detail": 0.0, "Normalize": 1})
+    return [c for c in combos if _supported(c)]
+
+
 def combinations() -> list:
-    """Every dimension x feature x metric x grid x traversal, then MCG on a subset and
-    PERMUTATION on a smaller one.
+    """Every dimension x feature x metric x grid x traversal (Distance to Edge and N-Sphere
+    Radius: Euclidean only), then MCG on a subset and PERMUTATION on a smaller one, then
+    the octaves and the Blender hashes.
 
     Seeds and Minkowski exponents vary between settings (the same for both traversals).
     Exponent 0.5 (the default) is left to the MCG subset (its Minkowski cases) and to the
     bad-input cases: the reference takes up to 20 s per call for it in 4D."""
     from addon import vocabulary as vocab
     combos = []
+    dims = [c.code for c in vocab.DIMENSIONS.choices]
+    euclidean_only = [vocab.FEATURE.code(f) for f in vocab.EUCLIDEAN_ONLY_FEATURES]
     for i, (dim, feature, metric, grid) in enumerate(itertools.product(
-            (2, 3, 4), range(5), range(4), (0, 1))):
+            dims, [c.code for c in vocab.FEATURE.choices], range(4), (0, 1))):
+        if feature in euclidean_only and metric:
+            continue
         for traversal in (0, 1):
             combos.append({"Dimensions": dim, "Feature": feature, "Metric": metric,
                            "Grid": grid, "Traversal": traversal, "Seed": i % 7,
-                           "Exponent": (1.5, 3.0, 0.8)[i % 3]})
+                           "Exponent": (1.5, 3.0, 0.8)[i % 3],
+                           "Smoothness": (1.0, 0.3, 0.7)[i % 3]})
     for dim, feature in itertools.product((2, 3, 4), range(5)):
         combos.append({"Dimensions": dim, "Feature": feature, "Metric": (dim + feature) % 4,
                        "Grid": (dim + feature) % 2, "Hash": vocab.HASH.code("MCG"), "Seed": 3})
@@ -58,7 +90,11 @@ def combinations() -> list:
         combos.append({"Dimensions": dim, "Feature": feature, "Metric": (dim + feature + 1) % 4,
                        "Grid": (dim + feature + 1) % 2, "Exponent": 1.5,
                        "Hash": vocab.HASH.code("PERMUTATION"), "Seed": dim + feature})
-    return combos
+    for dim, feature, hash_name in itertools.product(
+            dims, [c.code for c in vocab.FEATURE.choices], ("BLENDER_5", "BLENDER_4")):
+        combos.append({"Dimensions": dim, "Feature": feature, "Hash": vocab.HASH.code(hash_name),
+                       "Metric": (dim + feature) % 4, "Exponent": 1.5, "Seed": 0})
+    return [c for c in combos if _supported(c)] + fractal_combinations()
 
 
 def random_queries(n: int, seed: int = 0) -> np.ndarray:
@@ -118,18 +154,21 @@ def test_both_traversals_give_the_same_results(sample):
         comparison = compare(runs[1], dict(key), ref=runs[0])
         if comparison.failing.any():
             failures.append(comparison.example(1))
-    assert pairs == 120
+    assert pairs == sum(1 for c in sample.combinations if c.get("Traversal") == 1) > 0
     assert not failures, "Worley's traversal differs from the optimal one:\n" + "\n".join(failures)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("change", [{"Seed": 1}, {"Feature": 1}, {"Metric": 2},
-                                    {"Randomness": 0.999}])
-def test_the_comparison_detects_other_settings(sample, change):
+@pytest.mark.parametrize("feature,change", [
+    (0, {"Seed": 1}), (0, {"Feature": 1}), (0, {"Metric": 2}), (0, {"Randomness": 0.999}),
+    (5, {"Smoothness": 0.9}), (6, {"Feature": 0}), (6, {"Randomness": 0.999}),
+    (7, {"Seed": 1}), (7, {"Randomness": 0.999})])
+def test_the_comparison_detects_other_settings(sample, feature, change):
     """Compare renders with the reference of slightly different settings: must fail."""
     checked = 0
     for combo, values in zip(sample.combinations, sample.values):
-        if combo["Dimensions"] != 3 or combo.get("Feature", 0) != 0 or combo.get("Metric") != 0:
+        if (combo["Dimensions"] != 3 or combo.get("Feature", 0) != feature
+                or combo.get("Metric") != 0 or "Detail" in combo or "Hash" in combo):
             continue
         other = {**settings_of(combo), **change}
         comparison = compare(values, other)
@@ -143,9 +182,13 @@ def test_the_comparison_detects_other_settings(sample, change):
 @pytest.mark.bpy45
 @pytest.mark.slow
 def test_constant_settings_agree_with_reference():
-    """Settings typed into the node (constant-folded, as a user has them) agree too."""
-    combos = [c for c in combinations() if c["Metric"] == c["Feature"] % 4
+    """Settings typed into the node (constant-folded, as a user has them) agree too, the
+    second-pass features and octaves included."""
+    combos = [c for c in combinations() if c.get("Metric", 0) == c.get("Feature", 0) % 4
               and c.get("Traversal", 0) == 0][:12]
+    combos += [c for c in combinations() if c.get("Feature", 0) >= 5 and c.get("Metric") == 0
+               and c.get("Grid") == 1 and c.get("Traversal", 0) == 0][:3]
+    combos += [c for c in fractal_combinations() if c["Dimensions"] == 3][:3]
     assert_all_agree(probe(combos, random_queries(100, seed=1), constant_settings=True))
 
 
@@ -165,7 +208,7 @@ def hard_combinations() -> list:
     return [{"Dimensions": d, "Grid": g, "Feature": f, "Metric": m, "Randomness": r,
              "Scale": scale, "MaxDepth": 3, "Seed": 11}
             for d in (2, 3, 4) for g in (0, 1) for r in (0.0, 1.0) for scale in (0.5, 4.0)
-            for f, m in ((0, 0), (3, (d + g) % 4))]
+            for f, m in ((0, 0), (3, (d + g) % 4), (5 + (d + g) % 3, 0))]
 
 
 def on_faces_and_corners(n: int, seed: int) -> np.ndarray:
@@ -193,7 +236,8 @@ def far_from_the_origin(n: int, seed: int) -> np.ndarray:
 
 def far_combinations() -> list:
     return [{"Dimensions": d, "Grid": g, "Feature": f, "Metric": m, "Seed": 5}
-            for d in (2, 3, 4) for g in (0, 1) for f, m in ((0, 0), (1, 1), (3, 2), (4, 0))]
+            for d in (2, 3, 4) for g in (0, 1) for f, m in ((0, 0), (1, 1), (3, 2), (4, 0),
+                                                             (5 + (d + g) % 3, 0))]
 
 
 @pytest.fixture(scope="module")
@@ -209,6 +253,22 @@ def hard_places():
         return dataclasses.replace(result, combinations=result.combinations[rows],
                                    values=result.values[rows])
     return part(slice(0, len(near))), part(slice(len(near), None))
+
+
+@pytest.mark.slow
+def test_the_fractal_comparison_detects_other_octaves(sample):
+    """The octave combinations notice a changed Detail, Roughness or Lacunarity."""
+    checked = 0
+    for combo, values in zip(sample.combinations, sample.values):
+        if ("Detail" not in combo or combo["Detail"] < 1.5 or combo.get("Feature") == 7
+                or combo.get("Roughness") == 0.0):  # Roughness 0: one octave (Blender's rule)
+            continue
+        for change in ({"Detail": combo["Detail"] - 0.3}, {"Roughness": 0.5},
+                       {"Lacunarity": 2.0}):
+            comparison = compare(values, {**settings_of(combo), **change})
+            assert comparison.failing.mean() > 0.3, (combo, change)
+        checked += 1
+    assert checked >= 4
 
 
 @pytest.mark.slow

@@ -123,7 +123,7 @@ def _material(name, image, shader_text, selector_text, settings):
     links.new(attribute_node(nodes, "cn_group").outputs["Fac"], select.inputs["Group"])
     links.new(vector, select.inputs["VectorIn"])
     links.new(w, select.inputs["WIn"])
-    for output_name in ("Distance", "Color", "Position", "OutW", "Random"):
+    for output_name in ("Distance", "Color", "Position", "OutW", "Random", "Radius"):
         links.new(noise.outputs[output_name], select.inputs[output_name])
     for input_name in ("Dimensions", "Feature"):  # the ints the node saw, as floats
         seen = nodes.new("ShaderNodeMath")

@@ -15,7 +15,7 @@ MINKOWSKI_TOLERANCE = 5e-4  # relative to max(1, distance)
 ROUNDING_TOLERANCE = 1e-5   # relative (absolute near 0) for Position, W, Color, Random
 # reference output key -> probe result key
 OUTPUT_KEYS = {"distance": "Distance", "color": "Color", "position": "Position",
-               "w": "OutW", "random": "Random"}
+               "w": "OutW", "random": "Random", "radius": "Radius", "tie_margin": "TieMargin"}
 
 
 def reference_settings(settings: dict):
@@ -26,9 +26,11 @@ def reference_settings(settings: dict):
 
 def reference_outputs(values: dict, settings: dict) -> dict:
     """The reference at the Vector and W the shader saw, keyed like the probe results."""
-    from generator.reference import evaluate
-    out = evaluate(values["Vector"].astype(np.float64), values["W"].astype(np.float64),
-                   reference_settings(settings))
+    from generator.reference import evaluate, has_octaves, sanitize
+    s = reference_settings(settings)
+    # with octaves, a tie in any octave can change the outputs: the reference says where
+    out = evaluate(values["Vector"].astype(np.float64), values["W"].astype(np.float64), s,
+                   margins=has_octaves(sanitize(s)))
     return {OUTPUT_KEYS[key]: np.asarray(value) for key, value in out.items()}
 
 
@@ -103,17 +105,29 @@ EXACT_OUTPUTS = ("Position", "OutW", "Color", "Random")
 def compare(values: dict, settings: dict, ref: dict | None = None) -> Comparison:
     """Compare one combination's probe values with the reference (or with ``ref``)."""
     ref = reference_outputs(values, settings) if ref is None else ref
-    exact = {name: differs(values[name], ref[name], ROUNDING_TOLERANCE, True)
+    from generator.reference import MINKOWSKI, SMOOTH_F1, sanitize
+    s = sanitize(reference_settings(settings))
+    tolerance = ROUNDING_TOLERANCE
+    smooth = s.feature == SMOOTH_F1 and s.smoothness > 0.0
+    if smooth:
+        # weighted means whose weights (1 - t)^2 carry the distances' error times 2 / s
+        base = MINKOWSKI_TOLERANCE if s.metric == MINKOWSKI else ROUNDING_TOLERANCE
+        tolerance = base * 4.0 / (s.smoothness / 2.0)
+    exact = {name: differs(values[name], ref[name], tolerance, True)
              for name in EXACT_OUTPUTS}
     # A tie: another cell (other Color or Random) whose point is as close. A moved point
-    # of the same cell is never a tie.
+    # of the same cell is never a tie. Smooth F1 weighs both points of a tie alike.
     other_cell = exact["Color"] | exact["Random"]
-    ties = other_cell & tie_queries(values, ref, settings)
-    from generator.reference import MINKOWSKI, sanitize
-    if sanitize(reference_settings(settings)).metric == MINKOWSKI:
+    ties = other_cell & tie_queries(values, ref, settings) & (not smooth)
+    if "TieMargin" in ref:  # octaves: a tie in one of them (the final Position tells none)
+        moved = exact["Position"] | exact["OutW"] | other_cell
+        ties = ties | (moved & (ref["TieMargin"] <= DISTANCE_TOLERANCE))
+    if s.metric == MINKOWSKI:
         distance_bad = differs(values["Distance"], ref["Distance"], MINKOWSKI_TOLERANCE, True)
     else:
         distance_bad = differs(values["Distance"], ref["Distance"], DISTANCE_TOLERANCE, False)
     bad = {"Distance": distance_bad}
     bad.update({name: mask & ~ties for name, mask in exact.items()})
+    # N-Sphere Radius: of the nearest point, so a tie of F1 may change it too
+    bad["Radius"] = differs(values["Radius"], ref["Radius"], DISTANCE_TOLERANCE, False) & ~ties
     return Comparison(settings, bad, ties, values, ref)

@@ -24,9 +24,10 @@ GROUPS = (
     (("Color", 0), ("Color", 1), ("Color", 2)),
     (("Position", 0), ("Position", 1), ("Position", 2)),
     (("OutW", 0), ("Dimensions", 0), ("Feature", 0)),
+    (("Radius", 0), ("Radius", 0), ("Radius", 0)),
 )
 RESULT_WIDTH = {"Vector": 3, "W": 1, "Distance": 1, "Random": 1, "Color": 3,
-                "Position": 3, "OutW": 1, "Dimensions": 1, "Feature": 1}
+                "Position": 3, "OutW": 1, "Dimensions": 1, "Feature": 1, "Radius": 1}
 # Multipliers of inf (1e30 * 1e30) that make a non-finite input component.
 POISON = {"inf": 1.0, "-inf": -1.0, "nan": 0.0}
 # Codes the selector emits for non-finite values (decoded back by ``decode``).
@@ -44,13 +45,15 @@ color coded(float a, float b, float c) { return color(code(a), code(b), code(c))
 
 shader probe_select(float Group = 0, vector VectorIn = 0, float WIn = 0,
     float Distance = 0, color Color = 0, point Position = 0, float OutW = 0,
-    float Random = 0, float Dimensions = 0, float Feature = 0, output color Out = 0)
+    float Random = 0, float Dimensions = 0, float Feature = 0, float Radius = 0,
+    output color Out = 0)
 {
     if (Group < 0.5) Out = coded(VectorIn[0], VectorIn[1], VectorIn[2]);
     else if (Group < 1.5) Out = coded(WIn, Distance, Random);
     else if (Group < 2.5) Out = coded(Color[0], Color[1], Color[2]);
     else if (Group < 3.5) Out = coded(Position[0], Position[1], Position[2]);
-    else Out = coded(OutW, Dimensions, Feature);
+    else if (Group < 4.5) Out = coded(OutW, Dimensions, Feature);
+    else Out = coded(Radius, Radius, Radius);
 }
 """ % (SENTINELS["nan"], SENTINELS["inf"], SENTINELS["-inf"])
 
