@@ -260,6 +260,7 @@ struct Walk {{
     {axes4("int parent_{};")}
     int parent_level;
     int order_at;                  // the neighbor's child order (< 0: 0, 1, 2, ...)
+    {axes4("int via_{};")}         // the neighbor cell that reached a coarser leaf
 }};
 
 float nth_value(int n, Nearest nearest)
@@ -404,35 +405,58 @@ float point_value_{d}d(CellularSettings settings, Query query, {cell_params}, in
     return metric_value_{d}d(settings, {_names(d, "delta_")});
 }}
 
+// The hashes of leaf (cell, level): its point's position in the cell ([0, 1) per axis),
+// then (salts > 1) its colour and random value. One cell_hash call in a loop: OSL
+// inlines every call, and each holds every hash.
+void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int salts,
+                     {_params(d, "output float", "jitter_")}, output color cell_color,
+                     output float random)
+{{
+    for (int k = 0; k < salts; k++) {{
+        int salt = k == 0 ? SALT_POINT : (k == 1 ? SALT_COLOR : SALT_RANDOM);
+        int hash_x, hash_y, hash_z, hash_w;
+        cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, salt, hash_x, hash_y, hash_z, hash_w);
+        if (k == 0) {{
+{_axes(d, lambda a: f"            jitter_{a} = jitter(settings, hash_{a});")}
+        }} else if (k == 1)
+            cell_color = color(float(hash_x) * UNIT, float(hash_y) * UNIT, float(hash_z) * UNIT);
+        else
+            random = float(hash_x) * UNIT;
+    }}
+}}
+
 // Colour, feature point (cells of the octave), W and random value of leaf (cell, level).
 void leaf_attributes_{d}d(CellularSettings settings, {cell_params}, int level,
                          output color cell_color, output point position,
                          output float position_w, output float random)
 {{
-    int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
+    float {_names(d, "jitter_")};
+    leaf_hashes_{d}d(settings, {cells}, level, 3, {_names(d, "jitter_")}, cell_color, random);
     float size = level_size(level);
-{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter(settings, hash_{a})) * size;")}
-    position = point({", ".join([f"point_{a}" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
-    position_w = {"point_w" if d == 4 else "0.0"};
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, hash_x, hash_y, hash_z, hash_w);
-    cell_color = color(float(hash_x) * UNIT, float(hash_y) * UNIT, float(hash_z) * UNIT);
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
-    random = float(hash_x) * UNIT;
+    position = point({", ".join([f"(float(cell_{a}) + jitter_{a}) * size" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
+    position_w = {"(float(cell_w) + jitter_w) * size" if d == 4 else "0.0"};
 }}
 
-// The cell at level `target` that holds the feature point of leaf (cell, level).
-void point_cell_{d}d(CellularSettings settings, {cell_params}, int level, int target,
+// Position of the feature point of leaf (cell, level) in its cell, [0, 1) per axis.
+void point_jitter_{d}d(CellularSettings settings, {cell_params}, int level,
+                      {_params(d, "output float", "jitter_")})
+{{
+    int hash_x, hash_y, hash_z, hash_w;
+    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
+{_axes(d, lambda a: f"    jitter_{a} = jitter(settings, hash_{a});")}
+}}
+
+// The cell at level `target` that holds the feature point of leaf (cell, level), whose
+// point is at `jitter` in it.
+void point_cell_{d}d({cell_params}, int level, {_params(d, "float", "jitter_")}, int target,
                     {_params(d, "output int", "out_")})
 {{
     if (level >= target) {{
 {_axes(d, lambda a: f"        out_{a} = cell_{a} >> (level - target);")}
         return;
     }}
-    int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
     float steps = float(1 << (target - level));
-{_axes(d, lambda a: f"    out_{a} = (cell_{a} << (target - level)) + int(floor(jitter(settings, hash_{a}) * steps));")}
+{_axes(d, lambda a: f"    out_{a} = (cell_{a} << (target - level)) + int(floor(jitter_{a} * steps));")}
 }}
 
 // Whether a cell at the query's leaf level is the own leaf or a neighbor (not a corner).
@@ -447,8 +471,13 @@ int in_neighborhood_{d}d(Query query, {cell_params})
 void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_params},
                       int level, output Nearest nearest)
 {{
-    float {_names(d, "delta_")};
-    point_delta_{d}d(settings, query, {cells}, level, {_names(d, "delta_")});
+    float {_names(d, "jitter_")};
+    color cell_color;
+    float random;
+    int smooth = settings.feature == FEATURE_SMOOTH_F1;
+    leaf_hashes_{d}d(settings, {cells}, level, smooth ? 3 : 1, {_names(d, "jitter_")}, cell_color, random);
+    float size = level_size(level);
+{_axes(d, lambda a: f"    float delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
     float value = metric_value_{d}d(settings, {_names(d, "delta_")});
     if (value >= nth_value(settings.n, nearest))
         return;
@@ -467,24 +496,22 @@ void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_
         return;
     }}
     // Smooth F1: a coarse leaf of the adaptive grid counts once, through the cell that
-    // holds its point: in the rings only if that cell is outside the neighborhood.
-    if (settings.depth > 0 && walk.phase == WALK_RINGS) {{
+    // holds its point: in the neighborhood only through that cell (walk.via: the
+    // neighbor that reached it), in the rings only if that cell is outside it.
+    if (settings.depth > 0 && (walk.phase == WALK_RINGS || level < query.level)) {{
         int {_names(d, "home_")};
-        point_cell_{d}d(settings, {cells}, level, query.level, {_names(d, "home_")});
-        if (in_neighborhood_{d}d(query, {_names(d, "home_")}))
+        point_cell_{d}d({cells}, level, {_names(d, "jitter_")}, query.level, {_names(d, "home_")});
+        if (walk.phase == WALK_RINGS ? in_neighborhood_{d}d(query, {_names(d, "home_")})
+            : ({_axes(d, lambda a: f"home_{a} != walk.via_{a}", " || ")}))
             return;
     }}
     float t = (metric_distance(settings, value) - nearest.f1) / settings.smoothness;
     float weight = max(0.0, 1.0 - t);
     weight *= weight;
-    color cell_color;
-    point position;
-    float position_w, random;
-    leaf_attributes_{d}d(settings, {cells}, level, cell_color, position, position_w, random);
     nearest.weight += weight;
     nearest.color_sum += weight * cell_color;
-    nearest.position_sum += weight * position;
-    nearest.w_sum += weight * position_w;
+    nearest.position_sum += weight * point({", ".join([f"(float(cell_{a}) + jitter_{a}) * size" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
+    nearest.w_sum += weight * {"(float(cell_w) + jitter_w) * size" if d == 4 else "0.0"};
     nearest.random_sum += weight * random;
 }}
 
@@ -538,23 +565,15 @@ int child_bits_{d}d(Query query, int order_at, int child_index)
 }}
 
 // Cell (cell, level) at the query's leaf level on the adaptive grid: 1 with the leaf to
-// visit (the cell, or the coarser leaf that holds it), 0 when the cell splits, its
-// subtree then set up in the walk, or -1 when the coarser leaf counts elsewhere.
-int leaf_or_subtree_{d}d(CellularSettings settings, Nearest nearest,
-                        {_params(d, "output int", "cell_")}, output int level, int order_at,
-                        output Walk walk)
+// visit (the cell, or the coarser leaf that holds it; walk.via: the cell), or 0 when the
+// cell splits, its subtree then set up in the walk.
+int leaf_or_subtree_{d}d(CellularSettings settings, {_params(d, "output int", "cell_")},
+                        output int level, int order_at, output Walk walk)
 {{
     for (int coarse = 0; coarse <= level; coarse++) {{
 {_axes(d, lambda a: f"        int ancestor_{a} = cell_{a} >> (level - coarse);")}
         if (!splits_{d}d(settings, {_names(d, "ancestor_")}, coarse)) {{
-            if (settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1
-                && nearest.pass == 2 && coarse < level) {{
-                // Smooth F1 counts a coarse leaf once: through the cell holding its point
-                int {_names(d, "home_")};
-                point_cell_{d}d(settings, {_names(d, "ancestor_")}, coarse, level, {_names(d, "home_")});
-                if ({_axes(d, lambda a: f"home_{a} != cell_{a}", " || ")})
-                    return -1;
-            }}
+{_axes(d, lambda a: f"            walk.via_{a} = cell_{a};  // (Smooth F1 counts a coarse leaf once)" if a == "x" else f"            walk.via_{a} = cell_{a};")}
 {_axes(d, lambda a: f"            cell_{a} = ancestor_{a};")}
             level = coarse;
             return 1;
@@ -707,7 +726,7 @@ int next_leaf_{d}d(CellularSettings settings, Query query, Nearest nearest, outp
             return 0;
         if (settings.depth == 0)  // uniform grid: every cell is a leaf (OSL drops the rest)
             return 1;
-        if (leaf_or_subtree_{d}d(settings, nearest, {cells}, level, order_at, walk) == 1)
+        if (leaf_or_subtree_{d}d(settings, {cells}, level, order_at, walk))
             return 1;
     }}
     return 0;
@@ -743,71 +762,47 @@ Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "
     return query;
 }}
 
-// Start the second pass after the n nearest (docs/features.md): keep p1, then either a
-// query centred at p1 (N-Sphere Radius) or a fixed bound (Smooth F1: F1 + s; Distance to
-// Edge: d1 + 2 E, E from the second point, shrinking as E does).
-void second_pass_{d}d(CellularSettings settings, output Query query, output Nearest nearest)
+// Set up the second pass after the n nearest (docs/features.md): keep p1, then either a
+// query centred at p1 (N-Sphere Radius: home, local) or a fixed bound (Smooth F1: F1 + s;
+// Distance to Edge: d1 + 2 E, shrinking as E does, from no bound until a point is seen).
+void second_pass_{d}d(CellularSettings settings, Query query, output Nearest nearest,
+                     {_params(d, "output int", "home_")}, {_params(d, "output float", "local_")})
 {{
     nearest.pass = 2;
 {_axes(d, lambda a: f"    int cell_{a} = nearest.cell_{a}_0;")}
     int level = nearest.level_0;
 {_axes(d, lambda a: f"    nearest.p1_cell_{a} = cell_{a};")}
     nearest.p1_level = level;
-    point_delta_{d}d(settings, query, {cells}, level, {_names(d, "nearest.p1_delta_")});
+    float {_names(d, "jitter_")};
+    point_jitter_{d}d(settings, {cells}, level, {_names(d, "jitter_")});
+    float size = level_size(level);
     if (settings.two_pass == TWO_PASS_QUERY) {{
-        int hash_x, hash_y, hash_z, hash_w;
-        cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
-        float size = level_size(level);
-{_axes(d, lambda a: f"        int home_{a} = cell_{a} >> level;")}
-{_axes(d, lambda a: f"        float local_{a} = (float(cell_{a} - (home_{a} << level)) + jitter(settings, hash_{a})) * size;")}
-        query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_names(d, "local_")});
-{_axes(d, lambda a: f"        nearest.cell_{a}_0 = 0;")}
-        nearest.value_0 = BIG; nearest.value_1 = BIG; nearest.value_2 = BIG; nearest.value_3 = BIG;
-        nearest.level_0 = -1; nearest.level_1 = -1; nearest.level_2 = -1; nearest.level_3 = -1;
+{_axes(d, lambda a: f"        home_{a} = cell_{a} >> level;")}
+{_axes(d, lambda a: f"        local_{a} = (float(cell_{a} - (home_{a} << level)) + jitter_{a}) * size;")}
+        set_bound(BIG, nearest);
+        nearest.level_0 = -1;
+        nearest.level_1 = -1;
         return;
     }}
-    float bound;
+{_axes(d, lambda a: f"    nearest.p1_delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
     if (settings.feature == FEATURE_DISTANCE_TO_EDGE) {{
         nearest.f1 = sqrt(nearest.value_0);
-        float {_names(d, "second_")};
-        point_delta_{d}d(settings, query, {_axes(d, lambda a: f"nearest.cell_{a}_1", ", ")}, nearest.level_1, {_names(d, "second_")});
-        float separation = {_axes(d, lambda a: f"(second_{a} - nearest.p1_delta_{a}) * (second_{a} - nearest.p1_delta_{a})", " + ")};
-        nearest.edge = separation > settings.edge_separation
-            ? (nearest.value_1 - nearest.value_0) / (2.0 * sqrt(separation)) : BIG;
-        bound = min(nearest.f1 + 2.0 * nearest.edge, 1e15);
-        bound *= bound;
-    }} else {{  // Smooth F1
+        nearest.edge = BIG;
+        set_bound(BIG, nearest);
+    }} else {{  // Smooth F1: p1 (weight 1) joins the sums at the end
         nearest.f1 = metric_distance(settings, nearest.value_0);
-        leaf_attributes_{d}d(settings, {cells}, level, nearest.color_sum, nearest.position_sum,
-                            nearest.w_sum, nearest.random_sum);
-        nearest.weight = 1.0;
-        bound = chebyshev_bound(settings, nearest.f1 + settings.smoothness);
+        set_bound(chebyshev_bound(settings, nearest.f1 + settings.smoothness), nearest);
     }}
-    set_bound(bound, nearest);
 }}
 
-// The n nearest points to the query, then the second pass if the feature has one.
-void search_{d}d(CellularSettings settings, output Query query, output Nearest nearest)
+// The n nearest points to the query, or the points of a fixed-radius pass.
+void search_{d}d(CellularSettings settings, Query query, output Nearest nearest)
 {{
-    Walk walk = {{ WALK_OWN_LEAF, 0, 0, 0, -1, 0, {", ".join(["0"] * 4)}, 0, -1 }};
+    Walk walk = {{ WALK_OWN_LEAF, 0, 0, 0, -1, 0, {", ".join(["0"] * 4)}, 0, -1, {", ".join(["0"] * 4)} }};
     int {cells}, level;
     // one visit site: OSL inlines it once (small code, quick to optimise and JIT)
-    while (1) {{
-        if (!next_leaf_{d}d(settings, query, nearest, walk, {cells}, level)) {{
-            if (settings.two_pass == TWO_PASS_NONE || nearest.pass == 2)
-                break;
-            second_pass_{d}d(settings, query, nearest);
-            walk.phase = WALK_OWN_LEAF;
-            walk.position = 0;
-            walk.ring = 0;
-            walk.index = 0;
-            walk.top = -1;
-            walk.stack = 0;
-            walk.order_at = -1;
-            continue;
-        }}
+    while (next_leaf_{d}d(settings, query, nearest, walk, {cells}, level))
         visit_leaf_{d}d(settings, query, walk, {cells}, level, nearest);
-    }}
 }}
 
 void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
@@ -815,9 +810,18 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
                   output float position_w, output float random, output float radius)
 {{
 {_axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));")}
-    Query query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_axes(d, lambda a: f"coord_{a} - float(home_{a})", ", ")});
+{_axes(d, lambda a: f"    float local_{a} = coord_{a} - float(home_{a});")}
     Nearest nearest = {{ {nearest_init} }};
-    search_{d}d(settings, query, nearest);
+    // the first pass, then the second (if the feature has one) through the same calls
+    // (if/else, no code after a break: a constant TWO_PASS_NONE folds the rest away)
+    while (1) {{
+        Query query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_names(d, "local_")});
+        search_{d}d(settings, query, nearest);
+        if (settings.two_pass != TWO_PASS_NONE && nearest.pass == 1)
+            second_pass_{d}d(settings, query, nearest, {_names(d, "home_")}, {_names(d, "local_")});
+        else
+            break;
+    }}
     radius = 0.0;
     int n = settings.n;
     if (settings.two_pass != TWO_PASS_NONE) {{
@@ -830,24 +834,25 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
             radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0) / 2.0;
             distance = 0.0;
         }} else
-            distance = nearest.f1 - settings.smoothness / 4.0 * (nearest.weight - 1.0);
+            distance = nearest.f1 - settings.smoothness / 4.0 * nearest.weight;
     }} else if (settings.feature == FEATURE_F2_F1) {{
         distance = metric_distance(settings, nearest.value_1) - metric_distance(settings, nearest.value_0);
         n = 1;
     }} else {{
         distance = metric_distance(settings, nth_value(n, nearest));
     }}
-    if (settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1) {{
-        cell_color = nearest.color_sum / nearest.weight;
-        position = nearest.position_sum / nearest.weight;
-        position_w = nearest.w_sum / nearest.weight;
-        random = nearest.random_sum / nearest.weight;
-        return;
-    }}
     // the reported leaf: slot n - 1, or p1
 {_axes(d, lambda a: f"    int cell_{a} = n == 0 ? nearest.p1_cell_{a} : (n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3)));")}
     int level = n == 0 ? nearest.p1_level : (n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3)));
     leaf_attributes_{d}d(settings, {cells}, level, cell_color, position, position_w, random);
+    if (settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1) {{
+        // weighted means: p1 with weight 1, every other point with k(t)
+        float total = nearest.weight + 1.0;
+        cell_color = (nearest.color_sum + cell_color) / total;
+        position = (nearest.position_sum + position) / total;
+        position_w = (nearest.w_sum + position_w) / total;
+        random = (nearest.random_sum + random) / total;
+    }}
 }}
 """
 
@@ -1108,7 +1113,7 @@ shader {SHADER_NAME}(
             cellular_4d(settings, coord[0], coord[1], coord[2], coord[3], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
         else
             cellular_3d(settings, coord[0], coord[1], coord[2], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
-        if (zero_input) {{
+        if (zero_input) {{  // last_octave is 0 (if/else, no break: a constant folds the rest)
             total_distance = octave_distance;
             cell_color = octave_color;
             position = octave_position;
@@ -1116,48 +1121,49 @@ shader {SHADER_NAME}(
             total_random = octave_random;
             max_amplitude = edge ? max_distance : 1.0;
             color_amplitude = 1.0;
-            break;
-        }}
-        // Blender's position / octave scale (0 where the scale is 0: Lacunarity 0)
-        point scaled_position = octave_scale != 0.0 ? octave_position / octave_scale : point(0.0);
-        float scaled_w = safe_div(octave_w, octave_scale);
-        float scaled_distance = safe_div(octave_distance, octave_scale);
-        float scaled_max = safe_div(max_distance, octave_scale);
-        if (octave <= detail) {{
-            if (edge) {{
-                max_amplitude = mix(max_amplitude, scaled_max, amplitude);
-                total_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
-            }} else {{
-                max_amplitude += amplitude;
-                total_distance += octave_distance * amplitude;
-            }}
-            color_amplitude += amplitude;
-            cell_color += octave_color * amplitude;
-            total_random += octave_random * amplitude;
-            position = mix(position, scaled_position, amplitude);
-            position_w = mix(position_w, scaled_w, amplitude);
-            octave_scale *= lacunarity;
-            amplitude *= roughness;
         }} else {{
-            float remainder = detail - floor(detail);  // the fractional last octave
-            if (edge) {{
-                float lerp_amplitude = mix(max_amplitude, scaled_max, amplitude);
-                max_amplitude = mix(max_amplitude, lerp_amplitude, remainder);
-                float lerp_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
-                total_distance = mix(total_distance, min(total_distance, lerp_distance), remainder);
+            // Blender's position / octave scale (0 where the scale is 0: Lacunarity 0)
+            point scaled_position = octave_scale != 0.0 ? octave_position / octave_scale : point(0.0);
+            float scaled_w = safe_div(octave_w, octave_scale);
+            float scaled_distance = safe_div(octave_distance, octave_scale);
+            float scaled_max = safe_div(max_distance, octave_scale);
+            if (octave <= detail) {{
+                if (edge) {{
+                    max_amplitude = mix(max_amplitude, scaled_max, amplitude);
+                    total_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
+                }} else {{
+                    max_amplitude += amplitude;
+                    total_distance += octave_distance * amplitude;
+                }}
+                color_amplitude += amplitude;
+                cell_color += octave_color * amplitude;
+                total_random += octave_random * amplitude;
+                position = mix(position, scaled_position, amplitude);
+                position_w = mix(position_w, scaled_w, amplitude);
+                octave_scale *= lacunarity;
+                amplitude *= roughness;
             }} else {{
-                max_amplitude = mix(max_amplitude, max_amplitude + amplitude, remainder);
-                total_distance = mix(total_distance, total_distance + octave_distance * amplitude, remainder);
+                float remainder = detail - floor(detail);  // the fractional last octave
+                if (edge) {{
+                    float lerp_amplitude = mix(max_amplitude, scaled_max, amplitude);
+                    max_amplitude = mix(max_amplitude, lerp_amplitude, remainder);
+                    float lerp_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
+                    total_distance = mix(total_distance, min(total_distance, lerp_distance), remainder);
+                }} else {{
+                    max_amplitude = mix(max_amplitude, max_amplitude + amplitude, remainder);
+                    total_distance = mix(total_distance, total_distance + octave_distance * amplitude, remainder);
+                }}
+                color_amplitude = mix(color_amplitude, color_amplitude + amplitude, remainder);
+                cell_color = mix(cell_color, cell_color + octave_color * amplitude, remainder);
+                total_random = mix(total_random, total_random + octave_random * amplitude, remainder);
+                position = mix(position, mix(position, scaled_position, amplitude), remainder);
+                position_w = mix(position_w, mix(position_w, scaled_w, amplitude), remainder);
             }}
-            color_amplitude = mix(color_amplitude, color_amplitude + amplitude, remainder);
-            cell_color = mix(cell_color, cell_color + octave_color * amplitude, remainder);
-            total_random = mix(total_random, total_random + octave_random * amplitude, remainder);
-            position = mix(position, mix(position, scaled_position, amplitude), remainder);
-            position_w = mix(position_w, mix(position_w, scaled_w, amplitude), remainder);
         }}
     }}
     if ({_value_code(v["Normalize"])}) {{
-        total_distance /= edge ? max_amplitude : max_amplitude * max_distance;
+        // (safe: Lacunarity 0 with Roughness 1 takes Distance to Edge's amplitude to 0)
+        total_distance = safe_div(total_distance, edge ? max_amplitude : max_amplitude * max_distance);
         cell_color /= color_amplitude;
         total_random /= color_amplitude;
     }}

@@ -541,11 +541,12 @@ def _features_all(P, qs, worley, exact, T, feature, smoothness, separation, once
         visits[i] = counter[0]
 
 
-def search(q: np.ndarray, s: Settings, *, exact: bool = True) -> Search:
-    """Run the traversal of settings s (already sanitised) for query points q (m, d)."""
+def search(q: np.ndarray, s: Settings, *, exact: bool = True, n: int | None = None) -> Search:
+    """Run the traversal of settings s (already sanitised) for query points q (m, d);
+    n: how many nearest points (default: the feature's)."""
     q = np.ascontiguousarray(q, dtype=np.float64)
     m, d = q.shape
-    n = n_searched(s.feature)
+    n = n or n_searched(s.feature)
     P = kernels.params(s, n)
     table_arrays = _table_arrays(d)
     found = Search(np.full((m, n), np.inf), np.zeros((m, n, d), np.int64),
@@ -580,9 +581,29 @@ def two_pass(q: np.ndarray, s: Settings, *, exact: bool = True,
     return out
 
 
-def octave(q: np.ndarray, s: Settings, *, exact: bool = True) -> dict:
+def tie_margin(q: np.ndarray, s: Settings) -> np.ndarray:
+    """Per query, how far (in distance) the points the feature reports are from a tie:
+    the gaps between F_n and F_(n-1), F_(n+1) (F1 and F2 for the second-pass features).
+    Below the shader's float32 rounding, the shader may choose the other point."""
+    if s.feature in TWO_PASS_FEATURES:
+        n, slots = 2, (0,)
+    elif s.feature == F2_MINUS_F1:
+        n, slots = 3, (0, 1)
+    else:
+        n, slots = s.feature + 2, (s.feature,)
+    dist = Metric(s.metric, s.exponent).distance(search(q, s, n=n).best)
+    gaps = np.diff(dist, axis=1)
+    return np.min([gaps[:, k] for slot in slots for k in (slot - 1, slot) if 0 <= k < n - 1],
+                  axis=0)
+
+
+def octave(q: np.ndarray, s: Settings, *, exact: bool = True, margins: bool = False) -> dict:
     """One octave's outputs at q (cell units): distance, color, point (cell units),
-    random, radius."""
+    random, radius (and tie_margin if margins)."""
+    if margins:
+        out = octave(q, s, exact=exact)
+        out["tie_margin"] = tie_margin(q, s)
+        return out
     if s.feature in TWO_PASS_FEATURES:
         return two_pass(q, s, exact=exact)
     found = search(q, s, exact=exact)
@@ -620,7 +641,7 @@ def _safe_divide(a, b):
     return a / b if b != 0.0 else a * 0.0
 
 
-def fractal(q: np.ndarray, s: Settings, *, exact: bool = True) -> dict:
+def fractal(q: np.ndarray, s: Settings, *, exact: bool = True, margins: bool = False) -> dict:
     """Octaves of settings s at q (cell units), combined as Blender's Fractal Voronoi
     (node_fractal_voronoi.h): outputs in cell units of the first octave but Position."""
     f32 = np.float32
@@ -637,13 +658,16 @@ def fractal(q: np.ndarray, s: Settings, *, exact: bool = True) -> dict:
     octave_scale = f32(1.0)
     q32 = q.astype(f32)
     radius = np.zeros(m)
+    margin = np.full(m, np.inf)
     for i in range(last + 1):
         qi = q32 * octave_scale
         qi = np.where(np.isfinite(qi), qi, f32(0.0))
         qi = np.clip(qi, -COORD_LIMIT, COORD_LIMIT).astype(np.float64)
         scaled = f32(f32(s.scale) * octave_scale)
-        o = octave(qi, replace(s, scale=float(scaled)), exact=exact)
+        o = octave(qi, replace(s, scale=float(scaled)), exact=exact, margins=margins)
         radius = o["radius"]
+        if margins:
+            margin = np.minimum(margin, o["tie_margin"])
         position = _safe_divide(o["point"], float(octave_scale))
         if zero_input:
             distance, color, random, point = o["distance"], o["color"], o["random"], o["point"]
@@ -676,11 +700,14 @@ def fractal(q: np.ndarray, s: Settings, *, exact: bool = True) -> dict:
             octave_scale = f32(octave_scale * f32(lacunarity))
             amplitude *= roughness
     if s.normalize:
-        distance = distance / (max_amplitude if edge else max_amplitude * max_dist)
+        distance = _safe_divide(distance, max_amplitude if edge else max_amplitude * max_dist)
         color = color / color_amplitude
         random = random / color_amplitude
-    return {"distance": distance, "color": color, "point": point, "random": random,
-            "radius": radius}
+    out = {"distance": distance, "color": color, "point": point, "random": random,
+           "radius": radius}
+    if margins:
+        out["tie_margin"] = margin
+    return out
 
 
 def outputs(found: Search, s: Settings) -> dict:
@@ -703,11 +730,18 @@ def outputs(found: Search, s: Settings) -> dict:
             "random": rand}
 
 
-def evaluate(vectors, w, settings: Settings, *, exact: bool = True) -> dict:
-    """Shader outputs for Vector inputs (N, 3) and W inputs (N,), like the OSL node."""
+def has_octaves(s: Settings) -> bool:
+    """Whether sanitised settings s search more than one octave."""
+    return not (s.detail == 0.0 or s.roughness == 0.0 or s.feature == N_SPHERE_RADIUS)
+
+
+def evaluate(vectors, w, settings: Settings, *, exact: bool = True,
+             margins: bool = False) -> dict:
+    """Shader outputs for Vector inputs (N, 3) and W inputs (N,), like the OSL node.
+    margins: also "tie_margin", the smallest tie_margin over the octaves."""
     s = sanitize(settings)
     q = query_points(vectors, w, s)
-    f = fractal(q, s, exact=exact)
+    f = fractal(q, s, exact=exact, margins=margins)
     d = s.dimensions
     point = _safe_divide(f["point"], float(np.float32(s.scale)))
     position = np.zeros((len(q), 3))
@@ -715,6 +749,8 @@ def evaluate(vectors, w, settings: Settings, *, exact: bool = True) -> dict:
     out = {"distance": f["distance"], "color": f["color"], "position": position,
            "w": point[:, 3] if d == 4 else np.zeros(len(q)), "random": f["random"],
            "radius": f["radius"]}
+    if margins:
+        out["tie_margin"] = f["tie_margin"]
     if s.hash in BLENDER_HASHES and s.feature in (DISTANCE_TO_EDGE, N_SPHERE_RADIUS):
         # Blender sets only Distance (Distance to Edge) or Radius (N-Sphere Radius); the
         # others keep their defaults (Position: the shading point, here the Vector).

@@ -46,7 +46,7 @@ TYPED_SCRIPT_CASES = 8    # render 3: one material each
 QUERIES = 16              # shading points per case and output group
 RENDER_TIMEOUT = 300.0    # seconds per bpy process: a hang fails the test
 RENDER_SECONDS_LIMIT = 150.0  # the render call itself (mostly compile + JIT)
-OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random")
+OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random", "Radius")
 # The film cannot carry NaN/Inf; the selector codes them (cycles_probe.SENTINELS) and
 # decode() turns them back, so a non-finite output shows as one here.
 
@@ -76,9 +76,44 @@ def value_pool(value: vocab.ValueInput) -> list:
 
 
 def menu_codes(setting: vocab.MenuSetting) -> list:
-    """Codes a linked menu input is tried with: offered, reserved, outside, huge, NaN."""
+    """Codes a linked menu input is tried with: offered (and any reserved), just outside,
+    huge, NaN."""
     named = [c.code for c in setting.choices] + [r.code for r in setting.reserved]
+    assert named, f"{setting.keyword}: no codes to try"
     return [*named, min(named) - 1, max(named) + 1, 10 ** 9, -10 ** 9, NAN, INF]
+
+
+def _given(case: dict, name: str):
+    """The value a case gives an input (Feature, Detail: the same name as parameter and
+    socket), or None: shader cases name parameters, node cases sockets (typed or linked;
+    on 4.5 a menu may be linked too)."""
+    if "inputs" not in case:
+        return case.get(name)
+    spec = case["inputs"].get(name)
+    if spec is None:
+        return None
+    return spec.get("typed", spec.get("linked"))
+
+
+def feature_of(case: dict):
+    """The Feature code a case renders with, or None when a non-finite code is linked."""
+    code = _given(case, "Feature")
+    if code is None and "menus" in case:
+        code = vocab.FEATURE.code(case["menus"]["feature"])
+    if code is None or not math.isfinite(code):
+        return None if code is not None else vocab.FEATURE.default_code
+    return vocab.FEATURE.sanitize(code)
+
+
+def output_ranges(case: dict) -> dict:
+    """What each case may output: Distance >= 0 but for Smooth F1 (F1 minus the smoothing
+    term, negative where points are dense); Color and Random in [0, 1] times the octaves'
+    amplitude sum (at most one per octave: Detail + 1, not normalised)."""
+    feature = feature_of(case)
+    detail = _given(case, "Detail")
+    detail = vocab.DETAIL.default if detail is None else vocab.DETAIL.sanitize(detail)
+    return {"smooth": feature in (None, vocab.FEATURE.code("SMOOTH_F1")),
+            "weight": math.ceil(detail) + 1.0}
 
 
 class CaseDrawer:
@@ -220,9 +255,11 @@ def test_every_output_is_finite_and_in_range(renders, render):
     bad = []
     for index, (case, out) in enumerate(zip(cases, values)):
         problems = [name for name in OUTPUTS if not np.isfinite(out[name]).all()]
-        problems += ["Distance < 0"] if (out["Distance"] < 0).any() else []
-        problems += [f"{name} outside [0, 1]" for name in ("Color", "Random")
-                     if ((out[name] < 0) | (out[name] > 1)).any()]
+        allowed = output_ranges(case)
+        problems += ["Distance < 0"] if (out["Distance"] < 0).any() and not allowed["smooth"] else []
+        problems += [f"{name} outside [0, {allowed['weight']:g}]" for name in ("Color", "Random")
+                     if ((out[name] < 0) | (out[name] > allowed["weight"])).any()]
+        problems += ["Radius < 0"] if (out["Radius"] < 0).any() else []
         if problems:
             bad.append(f"case {index} {problems}: {json.dumps(case)}")
     assert not bad, f"{len(bad)} of {len(cases)} cases:\n" + "\n".join(bad[:5])
@@ -243,6 +280,18 @@ def test_non_finite_links_reach_the_node(renders):
                     assert same.all(), f"case {index}: {socket} was {seen[:2, axis]}, not {want}"
                     checked += 1
     assert checked >= 5, f"only {checked} non-finite Vector or W values were fuzzed"
+
+
+def test_the_new_features_and_octaves_are_fuzzed(renders):
+    """Every feature (Smooth F1, Distance to Edge, N-Sphere Radius too) and octaves
+    (Detail > 0) occur among the cases: the ranges above are not vacuous."""
+    features, octaves = set(), 0
+    for render in ("node", "attributes", "typed"):
+        for case in renders[render][0]:
+            features.add(feature_of(case))
+            octaves += output_ranges(case)["weight"] > 1.0
+    assert features >= {c.code for c in vocab.FEATURE.choices}
+    assert octaves >= 10
 
 
 def test_nothing_is_printed_while_rendering(renders):

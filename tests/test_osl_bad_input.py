@@ -1,7 +1,8 @@
 """Bad input never breaks the shader (issue 3, item 5): NaN/Inf vectors (made with math
 nodes, as a user could), coordinates of 1e7, Scale 0 or negative, NaN/Inf settings, menu
-codes no menu offers (out of range or reserved), MaxDepth out of range, Randomness
-outside [0, 1], Exponent <= 0.
+codes no menu offers (out of range, or reserved if any is), MaxDepth out of range,
+Randomness outside [0, 1], Exponent <= 0, octaves out of range (Detail, Roughness,
+Lacunarity, Normalize) and Smoothness out of range, for the second-pass features too.
 
 All cases share one render. Each must finish quickly, give finite outputs, and equal
 the reference, which documents the values (generator.reference.sanitize: out-of-range
@@ -19,7 +20,7 @@ from cycles_probe import compare_all, probe
 QUERIES = 200
 NAN, INF = float("nan"), float("inf")
 RENDER_SECONDS_LIMIT = 120.0  # a hang detector: the render (mostly JIT) took 13.5 s here
-OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random")
+OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random", "Radius")
 
 CASES = {
     "x NaN": {"poison": {"x": "nan"}},
@@ -49,14 +50,32 @@ CASES = {
     "Exponent -2": {"Metric": 3, "Exponent": -2.0, "Feature": 4},
     "Exponent 1e-6, 4D": {"Metric": 3, "Exponent": 1e-6, "Dimensions": 4},
     "Exponent 1e6": {"Metric": 3, "Exponent": 1e6},
+    "Detail NaN, Roughness -1": {"Detail": NAN, "Roughness": -1.0},
+    "Detail 40, Lacunarity 0, Roughness 1, Normalize, edge": {
+        "Detail": 40.0, "Lacunarity": 0.0, "Roughness": 1.0, "Normalize": 1, "Feature": 6},
+    "Detail 15, Lacunarity 1e6, 2D": {"Detail": 15.0, "Lacunarity": 1e6, "Dimensions": 2},
+    "Lacunarity NaN, Detail 2.5, F2": {"Lacunarity": NAN, "Detail": 2.5, "Feature": 1},
+    "Roughness +Inf, Detail 1.5, smooth adaptive": {"Roughness": INF, "Detail": 1.5,
+                                                    "Feature": 5, "Grid": 1},
+    "Normalize 7, Detail 1.5": {"Normalize": 7, "Detail": 1.5, "Feature": 3},
+    "Smoothness NaN": {"Feature": 5, "Smoothness": NAN},
+    "Smoothness 9, 4D adaptive": {"Feature": 5, "Smoothness": 9.0, "Dimensions": 4,
+                                  "Grid": 1},
+    "Smoothness -3": {"Feature": 5, "Smoothness": -3.0},
+    "N-Sphere Radius, Scale 0": {"Feature": 7, "Scale": 0.0},
+    "Distance to Edge, Randomness 0": {"Feature": 6, "Randomness": 0.0},
+    "N-Sphere Radius, Randomness 0, adaptive": {"Feature": 7, "Randomness": 0.0, "Grid": 1},
 }
 
 
 def menu_codes_to_try(setting: vocab.MenuSetting) -> list[int]:
-    """Every reserved code, the codes just outside all named ones, and huge ones."""
+    """Every reserved code (none is left), the codes just outside all named ones, and
+    huge ones."""
     named = [c.code for c in setting.choices] + [r.code for r in setting.reserved]
-    return sorted({*(r.code for r in setting.reserved), min(named) - 1, max(named) + 1,
-                   -10 ** 9, 10 ** 9})
+    codes = sorted({*(r.code for r in setting.reserved), min(named) - 1, max(named) + 1,
+                    -10 ** 9, 10 ** 9})
+    assert len(codes) >= 4, setting.keyword
+    return codes
 
 
 # One case per code, the other settings at their defaults; MENU_MEANING names the case

@@ -64,14 +64,20 @@ def _means_the_same(given: dict, means: dict) -> None:
     assert np.array_equal(out["distance"], evaluate(V, W, Settings(**means))["distance"])
 
 
-# Codes that no menu offers: out of range, and the reserved ones (1D, Smooth F1, the
-# Blender hashes...) until they are built. Each means the menu's default (vocabulary rule).
-@pytest.mark.parametrize("given", [
-    dict(dimensions=7), dict(dimensions=-2), dict(dimensions=1),
-    dict(feature=12), dict(feature=-3), dict(feature=5), dict(feature=7),
-    dict(metric=9), dict(metric=-1), dict(hash=5), dict(hash=3), dict(traversal=2),
-    dict(grid=2),
-])
+def _not_offered() -> list:
+    """Per menu, the codes just outside its offered ones and a huge one (no code is
+    reserved any more; a reserved one would join here)."""
+    cases = []
+    for setting in vocab.MENU_SETTINGS:
+        codes = [c.code for c in setting.choices]
+        for code in (min(codes) - 1, max(codes) + 1, 10 ** 6,
+                     *(r.code for r in setting.reserved)):
+            cases.append({vocab.snake(setting.parameter): code})
+    return cases
+
+
+# Codes that no menu offers mean the menu's default (vocabulary rule).
+@pytest.mark.parametrize("given", _not_offered(), ids=str)
 def test_menu_codes_not_offered_mean_the_default(given):
     (name, code), = given.items()
     setting = vocab.MENU_BY_PARAMETER[next(p for p in vocab.MENU_BY_PARAMETER
@@ -87,9 +93,32 @@ def test_menu_codes_not_offered_mean_the_default(given):
     (dict(metric=3, exponent=-2.0), dict(metric=3, exponent=EXPONENT_RANGE[0])),
     (dict(metric=3, exponent=1e9), dict(metric=3, exponent=EXPONENT_RANGE[1])),
     (dict(grid=1, split_probability=3.0), dict(grid=1, split_probability=1.0)),
+    (dict(detail=40.0), dict(detail=15.0)),
+    (dict(detail=-2.0, roughness=0.7), dict(detail=0.0, roughness=0.7)),
+    (dict(detail=np.nan), dict(detail=0.0)),
+    (dict(detail=1.5, roughness=3.0), dict(detail=1.5, roughness=1.0)),
+    (dict(detail=1.5, roughness=np.inf), dict(detail=1.5, roughness=0.5)),
+    (dict(detail=1.5, lacunarity=-4.0), dict(detail=1.5, lacunarity=0.0)),
+    (dict(detail=1.5, lacunarity=np.nan), dict(detail=1.5, lacunarity=2.0)),
+    (dict(feature=5, smoothness=7.0), dict(feature=5, smoothness=1.0)),
+    (dict(feature=5, smoothness=-1.0), dict(feature=5, smoothness=0.0)),
+    (dict(feature=5, smoothness=np.nan), dict(feature=5, smoothness=1.0)),
+    (dict(detail=1.5, normalize=9), dict(detail=1.5, normalize=1)),
+    (dict(feature=6, metric=2), dict(feature=6, metric=0)),   # Euclidean only
+    (dict(feature=7, metric=3), dict(feature=7, metric=0)),
 ])
 def test_numbers_outside_their_range_are_clamped(given, means):
     _means_the_same(given, means)
+
+
+@pytest.mark.parametrize("feature", range(8))
+def test_degenerate_octaves_stay_finite(feature):
+    """Lacunarity 0 (every octave after the first at the origin, octave scale 0) with
+    Roughness 1 and Normalize, and Lacunarity 1000 (octave scales overflow float32):
+    finite outputs, for every feature."""
+    for lacunarity in (0.0, 1000.0):
+        _finite(evaluate(V, W, Settings(feature=feature, detail=15.0, roughness=1.0,
+                                        lacunarity=lacunarity, normalize=1)))
 
 
 def test_seed_changes_the_pattern_and_settings_do_not_leak_between_calls():
