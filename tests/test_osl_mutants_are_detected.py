@@ -27,7 +27,28 @@ MUTANTS = {
     # the unrolled insertion into the n best (slot 1 compared with the wrong slot)
     "insertion": ("    if (n > 1) {\n        if (value >= nearest.value_0) {",
                   "    if (n > 1) {\n        if (value >= nearest.value_1) {"),
+    # Distance to Edge's shrinking bound d1 + 2 E (triangle inequality) made too tight
+    "edge bound": ("float bound = nearest.f1 + 2.0 * edge;", "float bound = nearest.f1 + 0.5 * edge;"),
+    # Smooth F1 on the adaptive grid: a coarse leaf counted once per neighbor reaching it
+    "coarse leaf once": (": (home_x != walk.via_x || home_y != walk.via_y))", ": 0)"),
+    # octaves: the fractional last octave taken whole
+    "fractional octave": ("float remainder = detail - floor(detail);", "float remainder = 1.0;"),
+    # N-Sphere Radius: p1 itself taken as its own nearest point
+    "n-sphere point": ("radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0)",
+                       "radius = sqrt(is_p1 ? nearest.value_0 : nearest.value_1)"),
 }
+# 2D, every feature and grid, octaves, and a finely split adaptive grid for Smooth F1
+COMBINATIONS = ([{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(8) for g in (0, 1)]
+                + [{"Dimensions": 2, "Feature": f, "Detail": 2.5} for f in (0, 6)]
+                + [{"Dimensions": 2, "Feature": 5, "Grid": 1, "MaxDepth": 3,
+                    "SplitProbability": 0.7, "Scale": 1.0}])
+
+
+@pytest.mark.slow
+def test_the_unmutated_shader_agrees():
+    """Else every mutant would be "detected"."""
+    result = probe(COMBINATIONS, random_queries(400, seed=5))
+    assert sum(int(c.failing.sum()) for c in compare_all(result)) == 0
 
 
 @pytest.mark.slow
@@ -38,7 +59,6 @@ def test_a_corrupted_shader_is_detected(tmp_path, mutant):
     assert old in source, f"mutation {mutant!r}: {old!r} is no longer in the shader"
     corrupted = tmp_path / "corrupted.osl"
     corrupted.write_text(source.replace(old, new, 1))
-    combos = [{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(4) for g in (0, 1)]
-    result = probe(combos, random_queries(400, seed=5), shader_path=corrupted)
+    result = probe(COMBINATIONS, random_queries(400, seed=5), shader_path=corrupted)
     failing = sum(int(c.failing.sum()) for c in compare_all(result))
     assert failing > 0, f"the agreement test does not notice the {mutant} mutation"
