@@ -386,33 +386,14 @@ def _dimension_osl(d: int) -> str:
     return f"""
 // ---- {d}D ---------------------------------------------------------------------------
 {_metric(d)}{_insert(d)}
-// Offset from the query to the feature point of leaf (cell, level), cell-local.
-void point_delta_{d}d(CellularSettings settings, Query query, {cell_params}, int level,
-                     {_params(d, "output float", "delta_")})
-{{
-    int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT,
-                  hash_x, hash_y, hash_z, hash_w);
-    float size = level_size(level);
-{_axes(d, lambda a: f"    delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter(settings, hash_{a}), size, query.local_{a});")}
-}}
-
-// Metric value of the distance from the query to the feature point of leaf (cell, level).
-float point_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
-{{
-    float {_names(d, "delta_")};
-    point_delta_{d}d(settings, query, {cells}, level, {_names(d, "delta_")});
-    return metric_value_{d}d(settings, {_names(d, "delta_")});
-}}
-
-// The hashes of leaf (cell, level): its point's position in the cell ([0, 1) per axis),
-// then (salts > 1) its colour and random value. One cell_hash call in a loop: OSL
+// The hashes of leaf (cell, level), from `first` on: its point's position in the cell
+// ([0, 1) per axis), its colour, its random value. One cell_hash call in a loop: OSL
 // inlines every call, and each holds every hash.
-void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int salts,
+void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int first,
                      {_params(d, "output float", "jitter_")}, output color cell_color,
                      output float random)
 {{
-    for (int k = 0; k < salts; k++) {{
+    for (int k = first; k < 3; k++) {{
         int salt = k == 0 ? SALT_POINT : (k == 1 ? SALT_COLOR : SALT_RANDOM);
         int hash_x, hash_y, hash_z, hash_w;
         cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, salt, hash_x, hash_y, hash_z, hash_w);
@@ -431,7 +412,7 @@ void leaf_attributes_{d}d(CellularSettings settings, {cell_params}, int level,
                          output float position_w, output float random)
 {{
     float {_names(d, "jitter_")};
-    leaf_hashes_{d}d(settings, {cells}, level, 3, {_names(d, "jitter_")}, cell_color, random);
+    leaf_hashes_{d}d(settings, {cells}, level, 0, {_names(d, "jitter_")}, cell_color, random);
     float size = level_size(level);
     position = point({", ".join([f"(float(cell_{a}) + jitter_{a}) * size" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
     position_w = {"(float(cell_w) + jitter_w) * size" if d == 4 else "0.0"};
@@ -469,16 +450,9 @@ int in_neighborhood_{d}d(Query query, {cell_params})
 // The fixed-radius pass (Smooth F1, Distance to Edge) visits a point: within the bound
 // (slot n - 1 holds it), not the nearest point p1.
 void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_params},
-                      int level, output Nearest nearest)
+                      int level, {_params(d, "float", "jitter_")}, {_params(d, "float", "delta_")},
+                      float value, output Nearest nearest)
 {{
-    float {_names(d, "jitter_")};
-    color cell_color;
-    float random;
-    int smooth = settings.feature == FEATURE_SMOOTH_F1;
-    leaf_hashes_{d}d(settings, {cells}, level, smooth ? 3 : 1, {_names(d, "jitter_")}, cell_color, random);
-    float size = level_size(level);
-{_axes(d, lambda a: f"    float delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
-    float value = metric_value_{d}d(settings, {_names(d, "delta_")});
     if (value >= nth_value(settings.n, nearest))
         return;
     if (level == nearest.p1_level && {_axes(d, lambda a: f"cell_{a} == nearest.p1_cell_{a}", " && ")})
@@ -508,6 +482,11 @@ void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_
     float t = (metric_distance(settings, value) - nearest.f1) / settings.smoothness;
     float weight = max(0.0, 1.0 - t);
     weight *= weight;
+    float {_names(d, "unused_")};
+    color cell_color;
+    float random;
+    leaf_hashes_{d}d(settings, {cells}, level, 1, {_names(d, "unused_")}, cell_color, random);
+    float size = level_size(level);
     nearest.weight += weight;
     nearest.color_sum += weight * cell_color;
     nearest.position_sum += weight * point({", ".join([f"(float(cell_{a}) + jitter_{a}) * size" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
@@ -541,11 +520,16 @@ int splits_{d}d(CellularSettings settings, {cell_params}, int level)
 void visit_leaf_{d}d(CellularSettings settings, Query query, Walk walk, {cell_params},
                     int level, output Nearest nearest)
 {{
+    float {_names(d, "jitter_")};
+    point_jitter_{d}d(settings, {cells}, level, {_names(d, "jitter_")});
+    float size = level_size(level);
+{_axes(d, lambda a: f"    float delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
+    float value = metric_value_{d}d(settings, {_names(d, "delta_")});
     if (settings.two_pass == TWO_PASS_RADIUS && nearest.pass == 2) {{
-        radius_visit_{d}d(settings, query, walk, {cells}, level, nearest);
+        radius_visit_{d}d(settings, query, walk, {cells}, level, {_names(d, "jitter_")},
+                         {_names(d, "delta_")}, value, nearest);
         return;
     }}
-    float value = point_value_{d}d(settings, query, {cells}, level);
     if (value >= nth_value(settings.n, nearest))
         return;
     if (settings.depth > 0 && is_nearest_{d}d(settings.n, nearest, {cells}, level))

@@ -510,10 +510,8 @@ def _features_all(P, qs, worley, exact, T, feature, smoothness, separation, once
             acc[A_EDGE] = np.inf
             ctx[MODE] = 1
             bound = np.full(P.n, np.inf)
-            # E from the second point, then every point that can beat it
+            # no bound until the walk meets a point other than p1 (as the OSL)
             B2 = (bound, B[1], B[2], counter, ctx, acc)
-            level2 = _leaf_of(B, 1, x)
-            _radius_visit(P, q, x, level2, B[0][1], B2)
             _search_one(P, q, worley, exact, T, B2, S)
             distance[i] = acc[A_EDGE]
         else:  # Smooth F1

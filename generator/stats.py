@@ -45,6 +45,21 @@ def compare_case(settings: Settings, vectors, w) -> dict:
     return row
 
 
+def feature_visits(settings: Settings, vectors, w) -> dict:
+    """Smooth F1, Distance to Edge, N-Sphere Radius: mean points computed per query by
+    both passes, and the queries where they differ from the brute force (must be 0)."""
+    from .oracle import brute_force_feature
+    from .reference import two_pass
+    s = sanitize(settings)
+    q = query_points(vectors, w, s)
+    found, truth = two_pass(q, s), brute_force_feature(q, s)
+    wrong = np.zeros(len(q), bool)
+    for key in ("distance", "color", "point", "random", "radius"):
+        diff = np.abs(found[key] - truth[key]).reshape(len(q), -1).max(axis=1)
+        wrong |= diff > 1e-9
+    return {"visits": float(found["visits"].mean()), "wrong": int((wrong & ~truth["tie"]).sum())}
+
+
 def _case(args) -> dict:
     d, grid, n, metric, queries = args
     vectors, w = random_queries(queries)
@@ -101,7 +116,8 @@ def exhaustive_rows(folder) -> list[dict]:
         r = json.loads(path.read_text())
         if r["kind"] == "reference":
             grid = vocab.GRID.by_code(r["grid"]).label.lower()
-            key = (f"reference = oracle, {r['d']}D {grid}", "5 features x 4 metrics")
+            key = (f"reference = oracle, {r['d']}D {grid}",
+                   f"{len(vocab.FEATURE.choices)} features x {len(vocab.DISTANCE.choices)} metrics")
             queries = r["queries"]
         else:
             name = "every combination" if r["name"].startswith("batch") else r["name"]
