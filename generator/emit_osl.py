@@ -241,7 +241,7 @@ struct Nearest {{
     int pass;
     int p1_level, p1_cell_x, p1_cell_y, p1_cell_z, p1_cell_w;
     float p1_delta_x, p1_delta_y, p1_delta_z, p1_delta_w;
-    float f1, edge, weight;
+    float f1, value_p1, edge, weight;
     color color_sum;
     point position_sum;
     float w_sum, random_sum;
@@ -347,7 +347,7 @@ float metric_value_{d}d(CellularSettings settings, {_params(d, "float", "delta_"
 
 # Initial values of a Nearest, in its fields' order.
 NEAREST_INIT = ", ".join(["BIG"] * 4 + ["-1"] * 4 + ["0"] * 16 + ["1"] + ["-1"] + ["0"] * 4
-                         + ["0.0"] * 4 + ["0.0", "BIG", "0.0"]
+                         + ["0.0"] * 4 + ["0.0", "0.0", "BIG", "0.0"]
                          + ["color(0.0)", "point(0.0)", "0.0", "0.0"])
 
 
@@ -461,7 +461,8 @@ void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_
         float separation = {_axes(d, lambda a: f"(delta_{a} - nearest.p1_delta_{a}) * (delta_{a} - nearest.p1_delta_{a})", " + ")};
         if (separation <= settings.edge_separation)
             return;
-        float edge = (value - nearest.f1 * nearest.f1) / (2.0 * sqrt(separation));
+        // |q - p_i|^2 - |q - p1|^2 from the same float values: never below 0
+        float edge = max(value - nearest.value_p1, 0.0) / (2.0 * sqrt(separation));
         if (edge < nearest.edge) {{
             nearest.edge = edge;
             float bound = nearest.f1 + 2.0 * edge;  // no farther point can beat E
@@ -771,6 +772,7 @@ void second_pass_{d}d(CellularSettings settings, Query query, output Nearest nea
 {_axes(d, lambda a: f"    nearest.p1_delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
     if (settings.feature == FEATURE_DISTANCE_TO_EDGE) {{
         nearest.f1 = sqrt(nearest.value_0);
+        nearest.value_p1 = nearest.value_0;
         nearest.edge = BIG;
         set_bound(BIG, nearest);
     }} else {{  // Smooth F1: p1 (weight 1) joins the sums at the end

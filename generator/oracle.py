@@ -270,7 +270,7 @@ def _feature_one(P, q, feature, smoothness, separation, out_color, out_point):
             to_point = 0.0
             for k in range(d):
                 to_point += (point[k] - q[k]) ** 2
-            edge = min(edge, (to_point - f1 * f1) / (2.0 * np.sqrt(gap)))
+            edge = min(edge, max(to_point - best[0], 0.0) / (2.0 * np.sqrt(gap)))
         return edge, random, 0.0, tie
     # Smooth F1
     if smoothness == 0.0:

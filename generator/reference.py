@@ -64,7 +64,8 @@ CTX_SIZE = 14
 # Smooth F1 sums: weight, colour, position, random.
 A_F1, A_S, A_EDGE, A_P1, A_WEIGHT, A_COLOR, A_POSITION, A_RANDOM, A_SEPARATION = (
     0, 1, 2, 3, 7, 8, 11, 15, 16)
-ACC_SIZE = 17
+A_VALUE_P1 = 17  # |q - p1|^2 as found (Distance to Edge subtracts it)
+ACC_SIZE = 18
 
 
 def _settings_fields():
@@ -204,7 +205,7 @@ def _radius_visit(P, q, x, level, value, B):
             separation += (point[k] - acc[A_P1 + k]) ** 2
         if separation <= acc[A_SEPARATION]:
             return
-        edge = (value - acc[A_F1] * acc[A_F1]) / (2.0 * np.sqrt(separation))
+        edge = max(value - acc[A_VALUE_P1], 0.0) / (2.0 * np.sqrt(separation))
         if edge < acc[A_EDGE]:
             acc[A_EDGE] = edge
             bound = acc[A_F1] + 2.0 * edge
@@ -504,6 +505,7 @@ def _features_all(P, qs, worley, exact, T, feature, smoothness, separation, once
         elif feature == DISTANCE_TO_EDGE:
             d1 = np.sqrt(first)
             acc[A_F1] = d1
+            acc[A_VALUE_P1] = first
             acc[A_SEPARATION] = separation
             for k in range(d):
                 acc[A_P1 + k] = p1[k]

@@ -67,7 +67,7 @@ def value_pool(value: vocab.ValueInput) -> list:
     just inside and outside, and EDGE_FLOATS / EDGE_INTS."""
     named = [x for x in (value.min_value, value.max_value, *(value.clamp or ()),
                          value.if_not_finite) if x is not None]
-    if value.osl_type == "int":
+    if value.osl_type in ("int", "bool"):
         return [value.default, *named, *(x + 1 for x in named), *(x - 1 for x in named), *EDGE_INTS]
     around = [x * f for x in named for f in (1.0, 0.999, 1.001)] + [x + d for x in named
                                                                      for d in (-1e-3, 1e-3)]
@@ -138,6 +138,8 @@ class CaseDrawer:
             x = value.if_not_finite if value.if_not_finite is not None else 0.0
         if value.osl_type == "int" and finite:
             x = int(min(max(round(x), -TYPED_INT_LIMIT), TYPED_INT_LIMIT))
+        if value.osl_type == "bool" and finite:  # a Bool socket takes 0 or 1 (Normalize)
+            x = int(x != 0)
         return x
 
     def vector(self, *, finite=False):
