@@ -35,7 +35,7 @@ PRIMARY_BIT = 22        # set on primary neighbors: the loop tests their thresho
 STACK_BITS = 5          # the descent's next-child index per level (0 .. 2^d) in 5 bits
 # Dimensions whose shader holds the optimal order of every region (2D 8 x 20, 3D 72 x 116
 # entries): no symmetry decode per visit. 4D (384 x 608) maps the canonical row instead.
-REGION_TABLE_DIMENSIONS = (2, 3)
+REGION_TABLE_DIMENSIONS = (1, 2, 3)
 
 
 def _axes(d: int, line, sep: str = "\n") -> str:
@@ -132,6 +132,101 @@ void cell_hash_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed,
         {permutation.name}({cells}, extra, {", ".join(outs[:len(permutation.outputs)])});
     else
         {pcg.name}({pcg_args}, {", ".join(outs[:len(pcg.outputs)])});
+}}
+"""
+
+
+def _blender_key(d: int) -> str:
+    """The keys of a cell under a Blender hash: translated by the seed's and level's offset."""
+    return _axes(d, lambda a: (
+        f"    int key_{a} = cell_{a} + ((seed * {hashes.SEED_OFFSET_MUL[AXES.index(a)]} + level * "
+        f"{hashes.LEVEL_OFFSET_MUL[AXES.index(a)]}) & {hashes.BLENDER_OFFSET_MASK});"))
+
+
+def _blender_fractions(d: int) -> str:
+    """Blender's point fractions or Color of a key (node_hash.h, node_voronoi.h)."""
+    if d == 1:  # 5.x and 4.x alike: hash_float_to_float, hash_float_to_color
+        return """    float key = float(key_x);
+    fraction_x = hashnoise(key);
+    if (salt == SALT_COLOR) {
+        fraction_y = hashnoise(key, 1.0);
+        fraction_z = hashnoise(key, 2.0);
+    }"""
+    keys = _names(d, "key_")
+    fractions = _names(d, "fraction_")
+    ints = _names(d, "bits_")
+    to_float = _axes(d, lambda a: f"            fraction_{a} = float(bits_{a}) * BLENDER_SCALE;")
+    if d == 2:
+        blender5 = f"""        int bits_x, bits_y, bits_z;
+        if (salt == SALT_COLOR) {{  // hash_int2_to_color: hash_int3_to_vector3(x, y, 0)
+            {hashes.BLENDER5_3D.name}(key_x, key_y, 0, bits_x, bits_y, bits_z);
+            fraction_z = float(bits_z) * BLENDER_SCALE;
+        }} else {{
+            {hashes.BLENDER5_2D.name}(key_x, key_y, bits_x, bits_y);
+        }}
+        fraction_x = float(bits_x) * BLENDER_SCALE;
+        fraction_y = float(bits_y) * BLENDER_SCALE;"""
+        blender4 = """        point key = point(float(key_x), float(key_y), 1.0);
+        fraction_x = hashnoise(key[0], key[1]);
+        fraction_y = hashnoise(key);
+        if (salt == SALT_COLOR)
+            fraction_z = hashnoise(point(key[0], key[1], 2.0));"""
+    elif d == 3:
+        blender5 = f"""        int {ints};  // the Color is the point's hash
+        {hashes.BLENDER5_3D.name}({keys}, {ints});
+{to_float.replace("            ", "        ")}"""
+        blender4 = """        point key = point(float(key_x), float(key_y), float(key_z));
+        fraction_x = hashnoise(key);
+        fraction_y = hashnoise(key, 1.0);
+        fraction_z = hashnoise(key, 2.0);"""
+    else:
+        blender5 = f"""        int {ints};
+        {hashes.BLENDER5_4D.name}({keys}, {ints});
+{to_float.replace("            ", "        ")}
+        if (salt == SALT_COLOR)  // hash_int4_to_color: the first three
+            fraction_w = 0.0;"""
+        blender4 = """        float x = float(key_x), y = float(key_y), z = float(key_z), w = float(key_w);
+        fraction_x = hashnoise(point(x, y, z), w);
+        if (salt == SALT_COLOR) {  // hash_vector4_to_color
+            fraction_y = hashnoise(point(z, x, w), y);
+            fraction_z = hashnoise(point(w, z, y), x);
+        } else {  // hash_vector4_to_vector4
+            fraction_y = hashnoise(point(w, x, y), z);
+            fraction_z = hashnoise(point(z, w, x), y);
+            fraction_w = hashnoise(point(y, z, w), x);
+        }"""
+    del fractions
+    return f"""    if (hash == HASH_BLENDER_5) {{
+{blender5}
+    }} else {{
+{blender4}
+    }}"""
+
+
+def _cell_fractions(d: int) -> str:
+    """cell_fractions_Nd: what a cell's hash gives for a salt, as 4 floats in [0, 1]."""
+    cells = _names(d, "cell_")
+    return f"""// The hash of cell (cell, level) for a salt as 4 floats in [0, 1]: the fractions of its
+// feature point (SALT_POINT; placed by jitter), its Color (SALT_COLOR) or Random (the first
+// of SALT_RANDOM). Our hashes: ints in [0, 2^24) times UNIT. Blender's hashes: Blender's
+// point and Color of the cell's key (docs/blender_pattern.md); Random is PCG's.
+void cell_fractions_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed, int salt,
+                        output float fraction_x, output float fraction_y, output float fraction_z,
+                        output float fraction_w)
+{{
+    fraction_x = 0.0;
+    fraction_y = 0.0;
+    fraction_z = 0.0;
+    fraction_w = 0.0;
+    if ((hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4) && salt != SALT_RANDOM) {{
+{_blender_key(d)}
+{_blender_fractions(d)}
+        return;
+    }}
+    int hash_x, hash_y, hash_z, hash_w;
+    cell_hash_{d}d(hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4 ? HASH_PCG : hash, {cells},
+                  level, seed, salt, hash_x, hash_y, hash_z, hash_w);
+{_axes(4, lambda a: f"    fraction_{a} = float(hash_{a}) * UNIT;")}
 }}
 """
 
@@ -325,6 +420,68 @@ float metric_value_{d}d(CellularSettings settings, {_params(d, "float", "delta_"
 """
 
 
+def _position_outputs(d: int, name: str = "point") -> str:
+    """position and position_w of a point (1D: on W, Position (0, 0, 0), as Blender's)."""
+    if d == 1:
+        return f"position = point(0.0, 0.0, 0.0);\n    position_w = {name}_x;"
+    xyz = [f"{name}_{a}" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3))
+    return (f"position = point({', '.join(xyz)});\n"
+            f"    position_w = {name + '_w' if d == 4 else '0.0'};")
+
+
+def _blender_smooth_f1(d: int) -> str:
+    """Blender's voronoi_smooth_f1 replayed (node_voronoi.h of 5.3 and 4.5 alike)."""
+    loops, indent = [], "    "
+    for a in reversed(AXES[:d]):  # Blender's loop order: the first axis fastest
+        loops.append(f"{indent}for (int offset_{a} = -2; offset_{a} <= 2; offset_{a}++) {{")
+        indent += "    "
+    closes = "\n".join("    " * (d - k) + "}" for k in range(d))
+    i = indent
+    return f"""
+// Smooth F1 under a Blender hash on the uniform grid: Blender's own fold, replayed. The 5^{d}
+// window in its loop order (axis x fastest); smoothDistance from 0, h = 1 for the first
+// point, then smoothstep(0, 1, 1/2 + (smoothDistance - distance) / (2 smoothness)); the
+// correction smoothness h (1 - h), divided by 1 + 3 smoothness for the Color and the
+// position. Blender's smoothness is Smoothness / 2. Random mixes like the Color.
+void blender_smooth_f1_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
+                           output float distance, output color cell_color, output point position,
+                           output float position_w, output float random)
+{{
+{_axes(d, lambda a: f"    int cell_{a} = int(floor(coord_{a}));")}
+{_axes(d, lambda a: f"    float local_{a} = coord_{a} - float(cell_{a});")}
+    float smoothness = settings.smoothness * 0.5;
+    float smooth_distance = 0.0;
+    color smooth_color = color(0.0, 0.0, 0.0);
+{_axes(d, lambda a: f"    float smooth_{a} = 0.0;")}
+    float smooth_random = 0.0;
+    float h = -1.0;
+{chr(10).join(loops)}
+{i}float fraction_x, fraction_y, fraction_z, fraction_w;
+{i}cell_fractions_{d}d(settings.hash, {_axes(d, lambda a: f"cell_{a} + offset_{a}", ", ")}, 0, settings.seed, SALT_POINT,
+{i}                   fraction_x, fraction_y, fraction_z, fraction_w);
+{_axes(d, lambda a: f"{i}float point_{a} = float(offset_{a}) + jitter(settings, fraction_{a});")}
+{i}float point_distance = {"abs(point_x - local_x)" if d == 1 else f"metric_distance(settings, metric_value_{d}d(settings, " + _axes(d, lambda a: f"point_{a} - local_{a}", ", ") + "))"};
+{i}h = h == -1.0 ? 1.0 : smoothstep(0.0, 1.0, 0.5 + 0.5 * (smooth_distance - point_distance) / smoothness);
+{i}float correction = smoothness * h * (1.0 - h);
+{i}smooth_distance = mix(smooth_distance, point_distance, h) - correction;
+{i}correction /= 1.0 + 3.0 * smoothness;
+{i}cell_fractions_{d}d(settings.hash, {_axes(d, lambda a: f"cell_{a} + offset_{a}", ", ")}, 0, settings.seed, SALT_COLOR,
+{i}                   fraction_x, fraction_y, fraction_z, fraction_w);
+{i}smooth_color = mix(smooth_color, color(fraction_x, fraction_y, fraction_z), h) - correction;
+{_axes(d, lambda a: f"{i}smooth_{a} = mix(smooth_{a}, point_{a}, h) - correction;")}
+{i}cell_fractions_{d}d(settings.hash, {_axes(d, lambda a: f"cell_{a} + offset_{a}", ", ")}, 0, settings.seed, SALT_RANDOM,
+{i}                   fraction_x, fraction_y, fraction_z, fraction_w);
+{i}smooth_random = mix(smooth_random, fraction_x, h) - correction;
+{closes}
+    distance = smooth_distance;
+    cell_color = smooth_color;
+    random = smooth_random;
+{_axes(d, lambda a: f"    float smooth_point_{a} = (float(cell_{a}) + smooth_{a}) * settings.inv_scale;")}
+    {_position_outputs(d, "smooth_point")}
+}}
+"""
+
+
 def _dimension_osl(d: int) -> str:
     T = tables(d)
     n_children = 1 << d
@@ -340,10 +497,16 @@ def _dimension_osl(d: int) -> str:
     point_offset_break = ",\n" + " " * 24
     ring_strides = {a: "walk.index" + (f" / {' / '.join(['side'] * i)}" if i else "")
                     for i, a in enumerate(AXES[:d])}
+    # Chebyshev distance to everything outside the neighborhood (1D: all of -2..2 is in it)
+    outside = ("(2.5 - half_x)" if d == 1 else
+               f"min(1.5 - {_nested('min', [f'half_{a}' for a in AXES[:d]])}, "
+               f"2.5 - {_nested('max', [f'half_{a}' for a in AXES[:d]])})")
+    ring_corner = "" if d == 1 else \
+        " && !(" + _axes(d, lambda a: f"abs(offset_{a}) == 2", " && ") + ")"
     if d in REGION_TABLE_DIMENSIONS:
         optimal_entry = f"region_order_{d}d(query.row + walk.position)"
         decode = _axes(d, lambda a: f"        int offset_{a} = ({_shifted('entry', OFFSET_BITS * AXES.index(a))} & OFFSET_MASK) - OFFSET_BIAS;")
-        rank_code = _weighted([(f"query.rank_{a}", d ** i) for i, a in enumerate(AXES[:d - 1])])
+        rank_code = _weighted([(f"query.rank_{a}", d ** i) for i, a in enumerate(AXES[:d - 1])]) or "0"
         sign_bits = _weighted([(f"query.flip_{a}", 1 << i) for i, a in enumerate(AXES[:d])])
         frame = (f"    int rank_code = {rank_code};\n"
                  f"    query.row = (rank_code * {1 << d} + {sign_bits}) * NEIGHBORS_{d}D;")
@@ -364,13 +527,14 @@ def _dimension_osl(d: int) -> str:
 // Metric value of the distance from the query to the feature point of leaf (cell, level).
 float point_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
 {{
-    int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT,
-                  hash_x, hash_y, hash_z, hash_w);
+    float fraction_x, fraction_y, fraction_z, fraction_w;
+    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT,
+                       fraction_x, fraction_y, fraction_z, fraction_w);
     float size = level_size(level);
-    return metric_value_{d}d(settings, {_axes(d, lambda a: f"level0_offset(cell_{a}, query.cell_{a}, level, jitter(settings, hash_{a}), size, query.local_{a})", point_offset_break)});
+    return metric_value_{d}d(settings, {_axes(d, lambda a: f"level0_offset(cell_{a}, query.cell_{a}, level, jitter(settings, fraction_{a}), size, query.local_{a})", point_offset_break)});
 }}
 
+{_blender_smooth_f1(d)}
 // Metric value of the distance from the query to the box of cell (cell, level).
 float box_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
 {{
@@ -385,7 +549,7 @@ int splits_{d}d(CellularSettings settings, {cell_params}, int level)
     if (level >= settings.depth)
         return 0;
     int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_SPLIT,
+    cell_hash_{d}d(settings.split_hash, {cells}, level, settings.seed, SALT_SPLIT,
                   hash_x, hash_y, hash_z, hash_w);
     float size = level_size(level) * settings.inv_scale;
     vector centre = vector({", ".join([f"(float(cell_{a}) + 0.5) * size" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
@@ -525,8 +689,8 @@ int next_ring_cell_{d}d(CellularSettings settings, Query query, Nearest nearest,
         walk.index += 1;
         if ({_nested("max", [f"abs(offset_{a})" for a in AXES[:d]])} != walk.ring)
             continue;  // inside the ring
-        if (query.level == 0 && walk.ring <= 2 && !({_axes(d, lambda a: f"abs(offset_{a}) == 2", " && ")}))
-            continue;  // visited as a neighbor (all but the corners)
+        if (query.level == 0 && walk.ring <= 2{ring_corner})
+            continue;  // visited as a neighbor ({"the whole block in 1D" if d == 1 else "all but the corners"})
 {_axes(d, lambda a: f"        cell_{a} = query.cell_{a} + offset_{a};")}
         if (box_value_{d}d(settings, query, {cells}, 0) < nth_value(settings.n, nearest))
             return 1;
@@ -600,14 +764,14 @@ Query prepare_query_{d}d(CellularSettings settings, {_params(d, "float", "coord_
 {_axes(d, lambda a: f"    float leaf_local_{a} = coord_{a} * float(1 << level) - float(query.leaf_{a});")}
     // canonical frame: axes by |u - 1/2| descending, ties lower axis first
 {_axes(d, lambda a: f"    float half_{a} = abs(leaf_local_{a} - 0.5);")}
-{_axes(d, lambda a: f"    query.rank_{a} = " + " + ".join([f"(half_{b} >= half_{a})" for b in AXES[:AXES.index(a)]] + [f"(half_{b} > half_{a})" for b in AXES[AXES.index(a) + 1:d]]) + ";")}
+{_axes(d, lambda a: f"    query.rank_{a} = " + (" + ".join([f"(half_{b} >= half_{a})" for b in AXES[:AXES.index(a)]] + [f"(half_{b} > half_{a})" for b in AXES[AXES.index(a) + 1:d]]) or "0") + ";")}
 {_axes(d, lambda a: f"    query.flip_{a} = leaf_local_{a} < 0.5;")}
 {frame}
 {_axes(d, lambda a: f"    query.gap_minus2_{a} = axis_value(settings, (1.0 + leaf_local_{a}) * size);")}
 {_axes(d, lambda a: f"    query.gap_minus1_{a} = axis_value(settings, leaf_local_{a} * size);")}
 {_axes(d, lambda a: f"    query.gap_plus1_{a} = axis_value(settings, (1.0 - leaf_local_{a}) * size);")}
 {_axes(d, lambda a: f"    query.gap_plus2_{a} = axis_value(settings, (2.0 - leaf_local_{a}) * size);")}
-    query.outside = min(1.5 - {_nested("min", [f"half_{a}" for a in AXES[:d]])}, 2.5 - {_nested("max", [f"half_{a}" for a in AXES[:d]])}) * size;
+    query.outside = {outside} * size;
     query.margin = {_nested("min", [f"min(query.local_{a}, 1.0 - query.local_{a})" for a in AXES[:d]])};
     return query;
 }}
@@ -626,6 +790,11 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
                   output float distance, output color cell_color, output point position,
                   output float position_w, output float random)
 {{
+    if (settings.feature == FEATURE_SMOOTH_F1 && settings.depth == 0
+        && (settings.hash == HASH_BLENDER_5 || settings.hash == HASH_BLENDER_4)) {{
+        blender_smooth_f1_{d}d(settings, {_names(d, "coord_")}, distance, cell_color, position, position_w, random);
+        return;
+    }}
     Query query = prepare_query_{d}d(settings, {_names(d, "coord_")});
     Nearest nearest = {{ BIG, BIG, BIG, BIG, -1, -1, -1, -1,
                         0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 }};
@@ -640,16 +809,15 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
     // the reported leaf: slot n - 1
 {_axes(d, lambda a: f"    int cell_{a} = n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3));")}
     int level = n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3));
-    int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, hash_x, hash_y, hash_z, hash_w);
+    float fraction_x, fraction_y, fraction_z, fraction_w;
+    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, fraction_x, fraction_y, fraction_z, fraction_w);
     float size = level_size(level) * settings.inv_scale;
-{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter(settings, hash_{a})) * size;")}
-    position = point({", ".join([f"point_{a}" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
-    position_w = {"point_w" if d == 4 else "0.0"};
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, hash_x, hash_y, hash_z, hash_w);
-    cell_color = color(float(hash_x) * UNIT, float(hash_y) * UNIT, float(hash_z) * UNIT);
-    cell_hash_{d}d(settings.hash, {cells}, level, settings.seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
-    random = float(hash_x) * UNIT;
+{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter(settings, fraction_{a})) * size;")}
+    {_position_outputs(d)}
+    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, fraction_x, fraction_y, fraction_z, fraction_w);
+    cell_color = color(fraction_x, fraction_y, fraction_z);
+    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_RANDOM, fraction_x, fraction_y, fraction_z, fraction_w);
+    random = fraction_x;
 }}
 """
 
@@ -665,6 +833,8 @@ struct CellularSettings {
     int metric;            // METRIC_* code
     float exponent;        // Minkowski exponent
     int hash;              // HASH_* code
+    int split_hash;        // the hash of the adaptive splits (PCG under a Blender hash)
+    float smoothness;      // Smoothness input
     int traversal;         // TRAVERSAL_* code
     int depth;             // adaptive grid levels below level 0 (0: uniform grid)
     float split_probability;
@@ -687,10 +857,13 @@ float level0_offset(int cell, int level0_cell, int level, float fraction, float 
     return (float(cell - (level0_cell << level)) + fraction) * size - local;
 }
 
-// Position of a feature point in its cell, [0, 1), from a hash int in [0, 2^24).
-float jitter(CellularSettings settings, int hash)
+// Position of a feature point in its cell from its hash fraction: ours centred in the
+// cell, Blender's hashes as Blender's Voronoi places it (Randomness x fraction).
+float jitter(CellularSettings settings, float fraction)
 {
-    return 0.5 + settings.randomness * (float(hash) * UNIT - 0.5);
+    if (settings.hash == HASH_BLENDER_5 || settings.hash == HASH_BLENDER_4)
+        return settings.randomness * fraction;
+    return 0.5 + settings.randomness * (fraction - 0.5);
 }
 
 float metric_distance(CellularSettings settings, float value)
@@ -789,6 +962,7 @@ def _code_constants() -> str:
 def _constants() -> str:
     defines = [
         ("UNIT", "(1.0 / 16777216.0)", "hash ints are in [0, 2^24): exact floats in [0, 1)"),
+        ("BLENDER_SCALE", "(1.0 / 2147483648.0)", "Blender 5's 1.0 / (float)0x7FFFFFFF"),
         ("SALT_POINT", hashes.SALT_POINT, "what a cell's hash is for"),
         ("SALT_SPLIT", hashes.SALT_SPLIT, ""),
         ("SALT_COLOR", hashes.SALT_COLOR, ""),
@@ -830,6 +1004,9 @@ shader {SHADER_NAME}(
     settings.metric = {_menu_code(m["Metric"])};
     settings.exponent = {_value_code(v["Exponent"])};
     settings.hash = {_menu_code(m["Hash"])};
+    settings.split_hash = settings.hash == HASH_BLENDER_5 || settings.hash == HASH_BLENDER_4
+        ? HASH_PCG : settings.hash;
+    settings.smoothness = {_value_code(v["Smoothness"])};
     settings.traversal = {_menu_code(m["Traversal"])};
     int grid = {_menu_code(m["Grid"])};
     settings.depth = grid == GRID_ADAPTIVE ? {_value_code(v["MaxDepth"])} : 0;
@@ -844,6 +1021,8 @@ shader {SHADER_NAME}(
     settings.inv_scale = scale != 0.0 ? 1.0 / scale : 0.0;
     settings.seed = Seed;
     int dims = {_menu_code(m["Dimensions"])};
+    if (dims == DIMENSIONS_1D)  // one axis: every metric is |dx| (Manhattan's value is exact)
+        settings.metric = METRIC_MANHATTAN;
     float bound_exponent = settings.metric == METRIC_EUCLIDEAN ? 2.0
         : (settings.metric == METRIC_MANHATTAN ? 1.0
            : (settings.metric == METRIC_CHEBYCHEV ? 1e30 : settings.exponent));
@@ -857,7 +1036,9 @@ shader {SHADER_NAME}(
         query[i] = (i < 3 ? coords[i] : W) * scale;
         query[i] = isfinite(query[i]) ? clamp(query[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
     }}
-    if (dims == DIMENSIONS_2D)
+    if (dims == DIMENSIONS_1D)  // W alone, as Blender's 1D
+        cellular_1d(settings, query[3], Distance, Color, Position, OutW, Random);
+    else if (dims == DIMENSIONS_2D)
         cellular_2d(settings, query[0], query[1], Distance, Color, Position, OutW, Random);
     else if (dims == DIMENSIONS_4D)
         cellular_4d(settings, query[0], query[1], query[2], query[3], Distance, Color, Position, OutW, Random);
@@ -895,6 +1076,9 @@ def generate() -> dict[str, str]:
         _table("int", "perm", hashes.PERMUTATION_TABLE, per_line=16), "\n",
         "\n".join(hash_defs), "\n",
         "\n".join(_cell_hash(d) for d in DIMENSIONS), "\n",
+        "// Blender 5.x's point hash (hash_int2/3/4_to_vector2/3/4 of its node_hash.h).\n",
+        "\n".join(_hash_function(hdef) for hdef in hashes.BLENDER5_HASHES.values()), "\n",
+        "\n".join(_cell_fractions(d) for d in DIMENSIONS), "\n",
         SHARED_FUNCTIONS,
         _query_struct(),
     ]

@@ -25,6 +25,18 @@ parts that are not cell coordinates; ``salt`` separates the uses of one cell:
   and byte is xor-ed into the first lookup, so no byte is a copy of another at a
   neighbouring cell (an offset added to a coordinate would be one). The table is
   ``PERMUTATION_TABLE``: range(256) shuffled by a fixed LCG.
+* 1D (Dimensions 1D: cells along W) hashes (x, S): PCG with PCG3D over (x, S, 0), MCG and
+  PERMUTATION with the same construction on one coordinate (PERMUTATION looks up a
+  constant second coordinate 0, so that its outputs are not one byte xor-ed apart).
+
+Blender's own hashes (docs/blender_pattern.md) place points as Blender's Voronoi Texture
+does, not as the three above (which only give ints the callers centre):
+* ``BLENDER_5``: Blender 5.x's ``hash_int2_to_vector2`` / ``hash_int3_to_vector3`` /
+  ``hash_int4_to_vector4`` (a PCG on signed ints with arithmetic shifts): ``BLENDER5_HASHES``
+  below, outputs in [0, 2^31) that are turned into fractions by float32(h) * 2^-31; its 1D is
+  OSL's ``hashnoise(float)``, which these statements cannot express (no bit cast in OSL).
+* ``BLENDER_4``: Blender 4.x's ``hash_vectorN_to_vectorN``, OSL's ``hashnoise`` of the cell
+  coordinates as floats (``kernels`` reproduces it bit for bit: Bob Jenkins' lookup3).
 """
 from __future__ import annotations
 
@@ -130,6 +142,7 @@ MCG4D = _mcg("mcg4d", 5, 4)
 def _permutation(name: str, n_in: int, n_out: int) -> HashDef:
     mask = PERMUTATION_SIZE - 1
     coords, extra = [f"v{i}" for i in range(n_in - 1)], f"v{n_in - 1}"
+    lookups = coords if len(coords) > 1 else coords + ["0"]  # 1D: one more lookup
     # S mixed so that each of its bytes depends on all of S; byte j shifts x by t_j
     body = [f"s = (lsr({extra}, 16) ^ {extra}) * {MUELLER_MUL};",
             f"s = (lsr(s, 16) ^ s) * {MUELLER_MUL};",
@@ -141,7 +154,7 @@ def _permutation(name: str, n_in: int, n_out: int) -> HashDef:
             tweak = (37 * (3 * k + j)) % PERMUTATION_SIZE
             chain = f"perm((v0 + t{j}) & {mask})"
             chain = f"({chain} ^ {tweak})" if tweak else chain
-            for c in coords[1:]:
+            for c in lookups[1:]:
                 chain = f"perm(({chain} + {c}) & {mask})"
             parts.append(f"({chain} << {16 - 8 * j})" if j < 2 else chain)
         body.append(f"h{k} = {' | '.join(parts)};")
@@ -153,13 +166,68 @@ PERMUTATION2D = _permutation("permutation2d", 3, 3)
 PERMUTATION3D = _permutation("permutation3d", 4, 4)
 PERMUTATION4D = _permutation("permutation4d", 5, 4)
 
+# 1D: (x, S) -> 3 outputs (feature point, colour; random uses the first)
+PCG1D = HashDef("pcg1d", ("v0", "v1"), PCG3D.outputs, "v2 = 0;\n" + PCG3D.body)
+MCG1D = _mcg("mcg1d", 2, 3)
+PERMUTATION1D = _permutation("permutation1d", 2, 3)
+
 # per Hash setting (its identifier in addon/vocabulary.py) and dimension: the function
 HASHES = {
+    ("PCG", 1): PCG1D, ("MCG", 1): MCG1D, ("PERMUTATION", 1): PERMUTATION1D,
     ("PCG", 2): PCG3D, ("PCG", 3): PCG4D, ("PCG", 4): PCG4D,
     ("MCG", 2): MCG2D, ("MCG", 3): MCG3D, ("MCG", 4): MCG4D,
     ("PERMUTATION", 2): PERMUTATION2D, ("PERMUTATION", 3): PERMUTATION3D,
     ("PERMUTATION", 4): PERMUTATION4D,
 }
+
+
+# ---- Blender 5.x's integer point hash (node_hash.h of the 5.3 wheel) -------------------
+# v = k * 1664525 + 1013904223 per lane; a mix; v ^= v >> 16 (arithmetic: signed ints); the
+# mix again; h = v & 0x7FFFFFFF. 2D mixes with the constant 1664525, 3D and 4D with lanes.
+
+BLENDER_MASK = 2147483647  # 0x7FFFFFFF
+BLENDER_SCALE = 2.0 ** -31  # OSL's 1.0 / (float)0x7FFFFFFF: (float)0x7FFFFFFF is 2^31
+
+
+def _blender5(name: str, mix: tuple) -> HashDef:
+    n = len(mix)
+    lanes = range(n)
+    mix_lines = [f"v{i} += v{a} * {b};" if isinstance(b, int) else f"v{i} += v{a} * v{b};"
+                 for i, (a, b) in zip(lanes, mix)]
+    body = ([f"v{i} = v{i} * 1664525 + 1013904223;" for i in lanes] + mix_lines
+            + [f"v{i} ^= v{i} >> 16;" for i in lanes] + mix_lines
+            + [f"h{i} = v{i} & {BLENDER_MASK};" for i in lanes])
+    return HashDef(name, tuple(f"v{i}" for i in lanes), tuple(f"h{i}" for i in lanes),
+                   "\n".join(body))
+
+
+# lane i += lane a * (lane b | constant), in Blender's order
+BLENDER5_2D = _blender5("blender5_2d", ((1, 1664525), (0, 1664525)))
+BLENDER5_3D = _blender5("blender5_3d", ((1, "2"), (2, "0"), (0, "1")))
+BLENDER5_4D = _blender5("blender5_4d", ((1, "3"), (2, "0"), (0, "1"), (1, "2")))
+BLENDER5_HASHES = {2: BLENDER5_2D, 3: BLENDER5_3D, 4: BLENDER5_4D}
+
+# Seed and level under a Blender hash: the key is the cell translated by an integer offset
+# per axis, (seed * SEED_OFFSET_MUL[a] + level * LEVEL_OFFSET_MUL[a]) & BLENDER_OFFSET_MASK,
+# 0 for seed 0 at level 0 (Blender's own pattern); < 2^20, so keys of cells below 2^23 stay
+# exact floats (BLENDER_4 hashes float coordinates).
+BLENDER_OFFSET_MASK = (1 << 20) - 1
+SEED_OFFSET_MUL = (73856093, 19349663, 83492791, 50331653)
+LEVEL_OFFSET_MUL = (334214459, 217645199, 479001599, 694847533)
+
+
+def blender_offset(seed, level, axis: int) -> np.ndarray:
+    """The key offset of axis ``axis`` under a Blender hash (see above)."""
+    with np.errstate(over="ignore"):
+        return ((I32.of(seed) * SEED_OFFSET_MUL[axis] + I32.of(level) * LEVEL_OFFSET_MUL[axis])
+                & BLENDER_OFFSET_MASK).v.astype(np.int64)
+
+
+def blender5_fractions(key) -> list[np.ndarray]:
+    """Blender 5's hash_intN_to_vectorN of int keys (list of d arrays, d = 2..4): float32
+    fractions as float64."""
+    h = run(BLENDER5_HASHES[len(key)], *key)
+    return [x.astype(np.float32).astype(np.float64) * BLENDER_SCALE for x in h]
 
 
 def n_outputs(hash_name: str, d: int) -> int:

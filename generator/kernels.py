@@ -177,7 +177,7 @@ def hash_module_source() -> str:
     offered = {key: h for key, h in hashes.HASHES.items()
                if any(c.identifier == key[0] for c in vocab.HASH.choices)}
     functions, free = [], set()
-    for hdef in dict.fromkeys(offered.values()):
+    for hdef in [*dict.fromkeys(offered.values()), *hashes.BLENDER5_HASHES.values()]:
         text, names = _hash_function(hdef)
         functions.append(text)
         free |= names
@@ -202,7 +202,180 @@ def _load_hash_module():
     return sys.modules[name]
 
 
-cell_hash = _load_hash_module().cell_hash
+_hash_module = _load_hash_module()
+cell_hash = _hash_module.cell_hash
+blender5_2d, blender5_3d, blender5_4d = (_hash_module.blender5_2d, _hash_module.blender5_3d,
+                                         _hash_module.blender5_4d)
+
+# ------------------------------------------------------------------ OSL's hashnoise -----
+# hashnoise(float | float, float | point | point, float) of OSL (oslnoise.h): Bob Jenkins'
+# lookup3 (bjmix, bjfinal) over the float32 bit patterns of 1-4 floats, a = b = c =
+# 0xdeadbeef + (n << 2) + 13 to start, the result bits * float32(1 / (2^32 - 1)) in float32.
+# Unsigned 32-bit arithmetic on int64 values masked to 32 bits.
+
+PCG, BLENDER_5, BLENDER_4 = (vocab.HASH.code(name) for name in ("PCG", "BLENDER_5", "BLENDER_4"))
+M32 = 0xFFFFFFFF
+HASHNOISE_SCALE = float(np.float32(1.0 / 4294967295.0))
+BLENDER_SCALE = hashes.BLENDER_SCALE
+BLENDER_OFFSET_MASK = hashes.BLENDER_OFFSET_MASK
+SEED_OFFSET_MUL = np.array(hashes.SEED_OFFSET_MUL, dtype=np.int64)
+LEVEL_OFFSET_MUL = np.array(hashes.LEVEL_OFFSET_MUL, dtype=np.int64)
+
+
+@njit(cache=True)
+def _rot(x, k):
+    return ((x << k) | (x >> (32 - k))) & M32
+
+
+@njit(cache=True)
+def _bjmix(a, b, c):
+    a = (a - c) & M32
+    a ^= _rot(c, 4)
+    c = (c + b) & M32
+    b = (b - a) & M32
+    b ^= _rot(a, 6)
+    a = (a + c) & M32
+    c = (c - b) & M32
+    c ^= _rot(b, 8)
+    b = (b + a) & M32
+    a = (a - c) & M32
+    a ^= _rot(c, 16)
+    c = (c + b) & M32
+    b = (b - a) & M32
+    b ^= _rot(a, 19)
+    a = (a + c) & M32
+    c = (c - b) & M32
+    c ^= _rot(b, 4)
+    b = (b + a) & M32
+    return a, b, c
+
+
+@njit(cache=True)
+def _bjfinal(a, b, c):
+    c ^= b
+    c = (c - _rot(b, 14)) & M32
+    a ^= c
+    a = (a - _rot(c, 11)) & M32
+    b ^= a
+    b = (b - _rot(a, 25)) & M32
+    c ^= b
+    c = (c - _rot(b, 16)) & M32
+    a ^= c
+    a = (a - _rot(c, 4)) & M32
+    b ^= a
+    b = (b - _rot(a, 14)) & M32
+    c ^= b
+    c = (c - _rot(b, 24)) & M32
+    return c
+
+
+@njit(cache=True)
+def float_bits(x):
+    """The IEEE bits of float32(x) (finite x)."""
+    v = np.float64(np.float32(x))
+    if v == 0.0:
+        return np.int64(0x80000000) if math.copysign(1.0, v) < 0 else np.int64(0)
+    sign = np.int64(0x80000000) if v < 0 else np.int64(0)
+    m, e = math.frexp(abs(v))  # |v| = m 2^e, 1/2 <= m < 1
+    if e <= -125:  # subnormal float32
+        return sign | np.int64(abs(v) * 2.0 ** 149)
+    return sign | (np.int64(e + 126) << 23) | (np.int64(m * 2.0 ** 24) - (1 << 23))
+
+
+@njit(cache=True)
+def _bits_to_01(c):
+    return np.float64(np.float32(np.float64(np.float32(np.float64(c))) * HASHNOISE_SCALE))
+
+
+@njit(cache=True)
+def hashnoise1(x):
+    s = (0xDEADBEEF + (1 << 2) + 13) & M32
+    return _bits_to_01(_bjfinal((s + float_bits(x)) & M32, s, s))
+
+
+@njit(cache=True)
+def hashnoise2(x, y):
+    s = (0xDEADBEEF + (2 << 2) + 13) & M32
+    return _bits_to_01(_bjfinal((s + float_bits(x)) & M32, (s + float_bits(y)) & M32, s))
+
+
+@njit(cache=True)
+def hashnoise3(x, y, z):
+    s = (0xDEADBEEF + (3 << 2) + 13) & M32
+    return _bits_to_01(_bjfinal((s + float_bits(x)) & M32, (s + float_bits(y)) & M32,
+                                (s + float_bits(z)) & M32))
+
+
+@njit(cache=True)
+def hashnoise4(x, y, z, w):
+    s = (0xDEADBEEF + (4 << 2) + 13) & M32
+    a, b, c = _bjmix((s + float_bits(x)) & M32, (s + float_bits(y)) & M32,
+                     (s + float_bits(z)) & M32)
+    return _bits_to_01(_bjfinal((a + float_bits(w)) & M32, b, c))
+
+
+@njit(cache=True)
+def _blender5_unit(h):
+    return np.float64(np.float32(np.float64(h))) * BLENDER_SCALE
+
+
+@njit(cache=True)
+def blender_key(x, k, level, seed):
+    """Axis k of the key of cell x under a Blender hash: the cell translated by the seed's
+    and level's offset (hashes.blender_offset; 0 for seed 0 at level 0)."""
+    offset = (wrap32(seed * SEED_OFFSET_MUL[k]) + wrap32(level * LEVEL_OFFSET_MUL[k])) \
+        & BLENDER_OFFSET_MASK
+    return wrap32(x[k] + offset)
+
+
+@njit(cache=True)
+def wrap32(a):
+    return ((a + 2147483648) & 4294967295) - 2147483648
+
+
+@njit(cache=True)
+def blender_fractions(code, x, d, level, seed, color):
+    """Blender's hash of cell x (int64[4]): its point's fractions, or with color its
+    Color, as 4 floats (padded with 0), as node_hash.h and node_voronoi.h of Blender 5.3
+    (BLENDER_5) and 4.5 (BLENDER_4) compute them."""
+    k0 = blender_key(x, 0, level, seed)
+    k1 = blender_key(x, 1, level, seed) if d > 1 else 0
+    k2 = blender_key(x, 2, level, seed) if d > 2 else 0
+    k3 = blender_key(x, 3, level, seed) if d > 3 else 0
+    if d == 1:  # both versions: hash_float_to_float, hash_float_to_color
+        f = np.float64(np.float32(k0))
+        if color:
+            return hashnoise1(f), hashnoise2(f, 1.0), hashnoise2(f, 2.0), 0.0
+        return hashnoise1(f), 0.0, 0.0, 0.0
+    if code == BLENDER_5:
+        if d == 2:
+            if color:  # hash_int2_to_color: hash_int3_to_vector3(x, y, 0)
+                h = blender5_3d(k0, k1, 0)
+                return _blender5_unit(h[0]), _blender5_unit(h[1]), _blender5_unit(h[2]), 0.0
+            h2 = blender5_2d(k0, k1)
+            return _blender5_unit(h2[0]), _blender5_unit(h2[1]), 0.0, 0.0
+        if d == 3:  # the Color is the point's hash
+            h = blender5_3d(k0, k1, k2)
+            return _blender5_unit(h[0]), _blender5_unit(h[1]), _blender5_unit(h[2]), 0.0
+        h4 = blender5_4d(k0, k1, k2, k3)
+        if color:  # hash_int4_to_color: the first three
+            return _blender5_unit(h4[0]), _blender5_unit(h4[1]), _blender5_unit(h4[2]), 0.0
+        return (_blender5_unit(h4[0]), _blender5_unit(h4[1]), _blender5_unit(h4[2]),
+                _blender5_unit(h4[3]))
+    fx, fy = np.float64(np.float32(k0)), np.float64(np.float32(k1))
+    fz, fw = np.float64(np.float32(k2)), np.float64(np.float32(k3))
+    if d == 2:  # hash_vector2_to_vector2 / hash_vector2_to_color
+        first = hashnoise2(fx, fy)
+        second = hashnoise3(fx, fy, 1.0)
+        return first, second, hashnoise3(fx, fy, 2.0) if color else 0.0, 0.0
+    if d == 3:  # hash_vector3_to_vector3 = hash_vector3_to_color
+        return hashnoise3(fx, fy, fz), hashnoise4(fx, fy, fz, 1.0), \
+            hashnoise4(fx, fy, fz, 2.0), 0.0
+    if color:  # hash_vector4_to_color
+        return hashnoise4(fx, fy, fz, fw), hashnoise4(fz, fx, fw, fy), \
+            hashnoise4(fw, fz, fy, fx), 0.0
+    return hashnoise4(fx, fy, fz, fw), hashnoise4(fw, fx, fy, fz), \
+        hashnoise4(fz, fw, fx, fy), hashnoise4(fy, fz, fw, fx)
 
 # ------------------------------------------------------------------ settings ------------
 
@@ -291,11 +464,42 @@ def level_size(level):
 
 
 @njit(cache=True)
+def is_blender(code):
+    return code == BLENDER_5 or code == BLENDER_4
+
+
+@njit(cache=True)
+def cell_fractions(P, x, level, salt):
+    """What the hash gives cell x (int64[4]) at level for a salt, as 4 floats in [0, 1]:
+    the fractions of its feature point (SALT_POINT, placed by ``place``), its Color
+    (SALT_COLOR) or its Random value (SALT_RANDOM, the first). Our hashes: ints in
+    [0, 2^24) times 2^-24. Blender's hashes: Blender's point and Color (blender_fractions);
+    Random is PCG's with the seed, as under PCG."""
+    if is_blender(P.hash):
+        if salt == SALT_RANDOM:
+            h = cell_hash(PCG, x, P.d, level, P.seed, salt)
+            return h[0] * UNIT, h[1] * UNIT, h[2] * UNIT, h[3] * UNIT
+        return blender_fractions(P.hash, x, P.d, level, P.seed, salt == SALT_COLOR)
+    h = cell_hash(P.hash, x, P.d, level, P.seed, salt)
+    return h[0] * UNIT, h[1] * UNIT, h[2] * UNIT, h[3] * UNIT
+
+
+@njit(cache=True)
+def place(P, fraction):
+    """Position in its cell (in cell sizes) of a feature point from a hash fraction: ours
+    centred, 0.5 + Randomness (f - 1/2); Blender's Randomness * f, as its Voronoi."""
+    if is_blender(P.hash):
+        return P.randomness * fraction
+    return 0.5 + P.randomness * (fraction - 0.5)
+
+
+@njit(cache=True)
 def splits(P, x, level):
-    """Whether cell x (int64[4]) at level splits into 2^d children."""
+    """Whether cell x (int64[4]) at level splits into 2^d children (under a Blender hash
+    with PCG's split hash)."""
     if level >= P.depth:
         return False
-    h = cell_hash(P.hash, x, P.d, level, P.seed, SALT_SPLIT)[0]
+    h = cell_hash(PCG if is_blender(P.hash) else P.hash, x, P.d, level, P.seed, SALT_SPLIT)[0]
     size = level_size(level) * P.inv_scale
     dot = 0.0
     for k in range(min(P.d, 3)):
@@ -307,20 +511,20 @@ def splits(P, x, level):
 @njit(cache=True)
 def feature_point(P, x, level, out):
     """Feature point of leaf (x, level), in level-0 cell units, into out[:d]."""
-    h = cell_hash(P.hash, x, P.d, level, P.seed, SALT_POINT)
+    f = cell_fractions(P, x, level, SALT_POINT)
     size = level_size(level)
     for k in range(P.d):
-        out[k] = (x[k] + 0.5 + P.randomness * (h[k] * UNIT - 0.5)) * size
+        out[k] = (x[k] + place(P, f[k])) * size
 
 
 @njit(cache=True)
 def point_value(P, q, x, level):
     """Metric value from q to the feature point of leaf (x, level)."""
-    h = cell_hash(P.hash, x, P.d, level, P.seed, SALT_POINT)
+    f = cell_fractions(P, x, level, SALT_POINT)
     size = level_size(level)
     acc = 0.0
     for k in range(P.d):
-        point = (x[k] + 0.5 + P.randomness * (h[k] * UNIT - 0.5)) * size
+        point = (x[k] + place(P, f[k])) * size
         acc = combine(P, acc, term(P, abs(point - q[k])))
     return acc
 
@@ -351,10 +555,21 @@ def leaf_outputs(P, cells, levels):
     for i in range(m):
         x[:P.d] = cells[i]
         feature_point(P, x, levels[i], points[i])
-        h = cell_hash(P.hash, x, P.d, levels[i], P.seed, SALT_COLOR)
-        colors[i, 0], colors[i, 1], colors[i, 2] = h[0] * UNIT, h[1] * UNIT, h[2] * UNIT
-        randoms[i] = cell_hash(P.hash, x, P.d, levels[i], P.seed, SALT_RANDOM)[0] * UNIT
+        f = cell_fractions(P, x, levels[i], SALT_COLOR)
+        colors[i, 0], colors[i, 1], colors[i, 2] = f[0], f[1], f[2]
+        randoms[i] = cell_fractions(P, x, levels[i], SALT_RANDOM)[0]
     return points, colors, randoms
+
+
+@njit(cache=True)
+def fractions_of_cells(P, cells, level, salt):
+    """cell_fractions over cells (m, d) at levels (m,): (m, 4) floats."""
+    out = np.zeros((cells.shape[0], 4))
+    x = np.zeros(MAX_D, np.int64)
+    for i in range(cells.shape[0]):
+        x[:cells.shape[1]] = cells[i]
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = cell_fractions(P, x, level[i], salt)
+    return out
 
 
 @njit(cache=True)

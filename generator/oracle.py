@@ -4,7 +4,7 @@ Independent of the traversal tables, orders, thresholds and ring search; it shar
 the grid's definition (splits, feature points, box values in ``kernels``) with the
 reference. For each query:
 1. an upper bound U on F_n: the n-th smallest value of n actual points, one leaf in
-   each level-0 cell of the 3^d block around q;
+   each level-0 cell of the 3^d block around q (in 1D the 5 cells around q);
 2. every level-0 cell whose box value is <= U (the box of any nearer point is nearer
    still), enumerated over the block of Chebyshev radius floor(distance(U)) + 2 axis by
    axis, a block of cells dropped once its gaps on the axes chosen so far exceed U;
@@ -27,11 +27,12 @@ from .reference import CHEBYSHEV, EUCLIDEAN, MANHATTAN, Settings, n_searched
 @njit(cache=True)
 def _upper_bound(P, q, c0):
     """The n-th smallest point value over one leaf (child 0 down) per cell of the 3^d block."""
-    values = np.empty(3 ** P.d)
+    side = 5 if P.d == 1 else 3  # 1D: 3 cells hold fewer than n = 4 points
+    values = np.empty(side ** P.d)
     x = np.zeros(MAX_D, np.int64)
-    for b in range(3 ** P.d):
+    for b in range(side ** P.d):
         for k in range(P.d):
-            x[k] = c0[k] + (b // 3 ** k) % 3 - 1
+            x[k] = c0[k] + (b // side ** k) % side - side // 2
         level = 0
         while splits(P, x, level):
             x[:P.d] *= 2

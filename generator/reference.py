@@ -42,6 +42,7 @@ from addon.vocabulary import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH  # noqa: F40
 EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = (kernels.EUCLIDEAN, kernels.MANHATTAN,
                                               kernels.CHEBYSHEV, kernels.MINKOWSKI)
 F2_MINUS_F1 = vocab.FEATURE.code("F2_F1")
+SMOOTH_F1 = vocab.FEATURE.code("SMOOTH_F1")
 ADAPTIVE = vocab.GRID.code("ADAPTIVE")
 WORLEY = vocab.TRAVERSAL.code("WORLEY")
 
@@ -65,6 +66,8 @@ def sanitize(s) -> "Settings":
              for name in vocab.shader_defaults()}
     if clean["grid"] != ADAPTIVE:
         clean["max_depth"] = 0
+    if clean["dimensions"] == 1:  # one axis: every metric is |dx| (Manhattan's value is exact)
+        clean["metric"] = MANHATTAN
     return replace(s, **clean)
 
 
@@ -75,6 +78,11 @@ def n_searched(feature: int) -> int:
 def query_points(vectors, w, s: Settings) -> np.ndarray:
     """Query points in cell units, as float32 like the shader: (N, d) float64 array."""
     v = np.asarray(vectors, dtype=np.float32).reshape(-1, 3)
+    if s.dimensions == 1:  # W alone, as Blender's 1D
+        comps = [np.broadcast_to(np.asarray(w, dtype=np.float32).reshape(-1), (len(v),))]
+        q = np.stack(comps, axis=1) * np.float32(s.scale)
+        q = np.where(np.isfinite(q), q, np.float32(0.0))
+        return np.clip(q, -COORD_LIMIT, COORD_LIMIT).astype(np.float64)
     comps = [v[:, 0], v[:, 1]]
     if s.dimensions >= 3:
         comps.append(v[:, 2])
@@ -247,8 +255,8 @@ def _search_one(P, q, worley, exact, T, B, S):
             _visit_neighbor(P, q, x, level, depth_orders[nid], frame, B, path,
                             next_child, ancestor)
 
-    # 3. exactness: level-0 cells ring by ring
-    outside = min(1.5 - a[d - 1], 2.5 - a[0]) * size
+    # 3. exactness: level-0 cells ring by ring (1D: the neighborhood is all of -2..2)
+    outside = (2.5 - a[0] if d == 1 else min(1.5 - a[d - 1], 2.5 - a[0])) * size
     if not exact or best[P.n - 1] <= from_chebyshev(P, outside):
         return
     m0 = 1.0
@@ -293,7 +301,7 @@ def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child,
             k -= 1
             o[k] = -r - 1
             continue
-        corner = True
+        corner = d > 1  # 1D has no corners left out of the neighborhood
         for i in range(d):
             corner = corner and abs(o[i]) == 2
         if not (inner_visited and r <= 2 and not corner):
@@ -351,6 +359,9 @@ def outputs(found: Search, s: Settings) -> dict:
     point = points * found.params.inv_scale
     d = s.dimensions
     position = np.zeros((len(cells), 3))
+    if d == 1:  # Blender's 1D: the point is on W, Position (0, 0, 0)
+        return {"distance": distance, "color": color, "position": position,
+                "w": point[:, 0].copy(), "random": rand}
     position[:, : min(d, 3)] = point[:, : min(d, 3)]
     w = point[:, 3] if d == 4 else np.zeros(len(cells))
     return {"distance": distance, "color": color, "position": position, "w": w,
@@ -361,4 +372,114 @@ def evaluate(vectors, w, settings: Settings, *, exact: bool = True) -> dict:
     """Shader outputs for Vector inputs (N, 3) and W inputs (N,), like the OSL node."""
     s = sanitize(settings)
     q = query_points(vectors, w, s)
+    if s.feature == SMOOTH_F1 and kernels.is_blender(s.hash) and s.grid != ADAPTIVE:
+        return blender_smooth_f1(q, s)
     return outputs(search(q, s, exact=exact), s)
+
+
+# ------------------------------------------------- Blender's Smooth F1, replayed --------
+
+@njit(cache=True)
+def _blender_distance(P, delta):
+    """Blender's voronoi_distance of a difference (its metric, not a metric value)."""
+    d = P.d
+    if d == 1:
+        return abs(delta[0])
+    acc = 0.0
+    for k in range(d):
+        if P.metric == CHEBYSHEV:
+            acc = max(acc, abs(delta[k]))
+        elif P.metric == MANHATTAN:
+            acc += abs(delta[k])
+        elif P.metric == MINKOWSKI:
+            acc += abs(delta[k]) ** P.p
+        else:
+            acc += delta[k] * delta[k]
+    if P.metric == EUCLIDEAN:
+        return np.sqrt(acc)
+    if P.metric == MINKOWSKI:
+        return acc ** (1.0 / P.p)
+    return acc
+
+
+@njit(cache=True)
+def _mix(a, b, h):  # OSL's mix
+    return a * (1.0 - h) + b * h
+
+
+@njit(cache=True)
+def _smoothstep(edge0, edge1, x):
+    if x < edge0:
+        return 0.0
+    if x >= edge1:
+        return 1.0
+    t = (x - edge0) / (edge1 - edge0)
+    return (3.0 - 2.0 * t) * t * t
+
+
+@njit(cache=True, nogil=True)
+def _blender_smooth_all(P, qs, smoothness, distance, color, position, random):
+    """Blender's voronoi_smooth_f1 (node_voronoi.h, 5.3 and 4.5 alike): the 5^d window in
+    its loop order (axis 0 fastest), smoothDistance from 0 with h = 1 first, then
+    h = smoothstep(0, 1, 1/2 + (smoothDistance - distance) / (2 smoothness)), the
+    correction smoothness h (1 - h), divided by 1 + 3 smoothness for the Color and the
+    position. Random mixes like the Color."""
+    d = P.d
+    x = np.zeros(MAX_D, np.int64)
+    cell = np.zeros(MAX_D, np.int64)
+    local = np.zeros(MAX_D)
+    delta = np.zeros(MAX_D)
+    point = np.zeros(MAX_D)
+    for i in range(qs.shape[0]):
+        for k in range(d):
+            cell[k] = np.int64(np.floor(qs[i, k]))
+            local[k] = qs[i, k] - cell[k]
+        smooth_distance = 0.0
+        smooth_color = np.zeros(3)
+        smooth_position = np.zeros(MAX_D)
+        smooth_random = 0.0
+        h = -1.0
+        for b in range(5 ** d):
+            for k in range(d):
+                x[k] = cell[k] + (b // 5 ** k) % 5 - 2
+            f = kernels.cell_fractions(P, x, 0, kernels.SALT_POINT)
+            for k in range(d):
+                point[k] = (x[k] - cell[k]) + kernels.place(P, f[k])
+                delta[k] = point[k] - local[k]
+            dist = _blender_distance(P, delta)
+            if h == -1.0:
+                h = 1.0
+            else:
+                h = _smoothstep(0.0, 1.0, 0.5 + 0.5 * (smooth_distance - dist) / smoothness)
+            correction = smoothness * h * (1.0 - h)
+            smooth_distance = _mix(smooth_distance, dist, h) - correction
+            correction /= 1.0 + 3.0 * smoothness
+            c = kernels.cell_fractions(P, x, 0, kernels.SALT_COLOR)
+            for j in range(3):
+                smooth_color[j] = _mix(smooth_color[j], c[j], h) - correction
+            for k in range(d):
+                smooth_position[k] = _mix(smooth_position[k], point[k], h) - correction
+            r = kernels.cell_fractions(P, x, 0, kernels.SALT_RANDOM)[0]
+            smooth_random = _mix(smooth_random, r, h) - correction
+        distance[i] = smooth_distance
+        color[i, :] = smooth_color
+        for k in range(d):
+            position[i, k] = (cell[k] + smooth_position[k]) * P.inv_scale
+        random[i] = smooth_random
+
+
+def blender_smooth_f1(q: np.ndarray, s: Settings) -> dict:
+    """Smooth F1 under a Blender hash on the uniform grid: Blender's own fold (its
+    smoothness is Smoothness / 2, as node_voronoi_texture.osl clamps it to 0..0.5)."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    m, d = q.shape
+    P = kernels.params(s, 1)
+    distance, color = np.empty(m), np.empty((m, 3))
+    position, random = np.zeros((m, 4)), np.empty(m)
+    kernels.in_threads(_blender_smooth_all, P, q, float(s.smoothness) / 2.0,
+                       outputs=(distance, color, position, random))
+    if d == 1:
+        return {"distance": distance, "color": color, "position": np.zeros((m, 3)),
+                "w": position[:, 0].copy(), "random": random}
+    return {"distance": distance, "color": color, "position": position[:, :3].copy(),
+            "w": position[:, 3].copy() if d == 4 else np.zeros(m), "random": random}

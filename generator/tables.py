@@ -1,4 +1,4 @@
-"""Traversal tables of the paper (sections 2-3), for d = 2, 3, 4.
+"""Traversal tables of the paper (sections 2-3), for d = 1, 2, 3, 4.
 
 Numbering (a compatibility promise: the OSL embeds these ids):
 
@@ -26,7 +26,7 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
-DIMENSIONS = (2, 3, 4)
+DIMENSIONS = (1, 2, 3, 4)
 
 
 def _primary_offsets(d: int) -> list[tuple[int, ...]]:
@@ -41,7 +41,9 @@ def _primary_offsets(d: int) -> list[tuple[int, ...]]:
 
 
 def _is_excluded_corner(o) -> bool:
-    return all(abs(c) == 2 for c in o)
+    """The 2^d corners of the radius-2 block are left to the exactness rings (d >= 2; in 1D
+    the neighborhood is the whole block -2..2, its "corners" +-2 being primaries)."""
+    return len(o) > 1 and all(abs(c) == 2 for c in o)
 
 
 @dataclass(frozen=True)

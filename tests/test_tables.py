@@ -6,7 +6,8 @@ import pytest
 
 from generator.tables import DIMENSIONS, canonical_to_real, region_of, tables
 
-PAPER_SIZES = {2: (20, 8, 8), 3: (116, 12, 48), 4: (608, 16, 384)}
+# (neighbors, primaries, regions); 1D (not in the paper): +-1, +-2, two half-cells
+PAPER_SIZES = {1: (4, 4, 2), 2: (20, 8, 8), 3: (116, 12, 48), 4: (608, 16, 384)}
 
 
 @pytest.mark.parametrize("d", DIMENSIONS)
@@ -19,9 +20,11 @@ def test_table_sizes_match_the_paper(d):
 
 @pytest.mark.parametrize("d", DIMENSIONS)
 def test_neighborhood_is_radius_two_without_corners(d):
+    """Without the 2^d corners in 2D-4D; in 1D the whole block -2..2 (its ends are on the
+    axis: primaries, and the exactness rings do not visit them again)."""
     T = tables(d)
     expected = {o for o in itertools.product(range(-2, 3), repeat=d)
-                if any(o) and not all(abs(c) == 2 for c in o)}
+                if any(o) and (d == 1 or not all(abs(c) == 2 for c in o))}
     assert {tuple(o) for o in T.neighbors} == expected
     for i, o in enumerate(T.neighbors):
         on_axis = np.count_nonzero(o) == 1
@@ -70,7 +73,7 @@ def test_optimal_orders_are_safe_to_stop_at_every_primary(d):
     after it in the order has a box nearer than that threshold, anywhere in the region."""
     T = tables(d)
     rng = np.random.default_rng(d)
-    samples = {2: 400, 3: 120, 4: 12}[d]
+    samples = {1: 400, 2: 400, 3: 120, 4: 12}[d]
     for region in range(T.n_regions):
         u = _points_in_region(d, region, samples, rng)
         assert np.all(region_of(u) == region)

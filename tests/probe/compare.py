@@ -62,8 +62,12 @@ def tie_queries(values: dict, ref: dict, settings: dict) -> np.ndarray:
     s = sanitize(reference_settings(settings))
     q = query_points(values["Vector"], values["W"], s)
     scale = np.float64(s.scale)
-    point = np.concatenate([values["Position"], values["OutW"][:, None]], axis=1)[:, :s.dimensions]
-    ref_point = np.concatenate([ref["Position"], ref["OutW"][:, None]], axis=1)[:, :s.dimensions]
+    def coordinates(outputs):  # the point's coordinates: 1D's is on W alone
+        if s.dimensions == 1:
+            return np.asarray(outputs["OutW"], dtype=np.float64)[:, None]
+        both = np.concatenate([outputs["Position"], outputs["OutW"][:, None]], axis=1)
+        return both[:, :s.dimensions]
+    point, ref_point = coordinates(values), coordinates(ref)
     mine = metric_distance(point * scale - q, s)
     theirs = metric_distance(ref_point * scale - q, s)
     with np.errstate(invalid="ignore"):
