@@ -204,29 +204,58 @@ def _blender_fractions(d: int) -> str:
 
 
 def _cell_fractions(d: int) -> str:
-    """cell_fractions_Nd: what a cell's hash gives for a salt, as 4 floats in [0, 1]."""
+    """blender_fractions_Nd, cell_fractions_Nd and random_value_Nd: what a cell's hash gives."""
     cells = _names(d, "cell_")
-    return f"""// The hash of cell (cell, level) for a salt as 4 floats in [0, 1]: the fractions of its
-// feature point (SALT_POINT; placed by jitter), its Color (SALT_COLOR) or Random (the first
-// of SALT_RANDOM). Our hashes: ints in [0, 2^24) times UNIT. Blender's hashes: Blender's
-// point and Color of the cell's key (docs/blender_pattern.md); Random is PCG's.
-void cell_fractions_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed, int salt,
-                        output float fraction_x, output float fraction_y, output float fraction_z,
-                        output float fraction_w)
+    pcg = hashes.HASHES[("PCG", d)]
+    pcg_args = "cell_x, cell_y, cell_z, cell_w ^ extra" if d == 4 else f"{cells}, extra"
+    pcg_outs = ", ".join(f"bits_{k}" for k in range(len(pcg.outputs)))
+    fractions = "output float fraction_x, output float fraction_y, output float fraction_z,\n" \
+        "                        output float fraction_w"
+    return f"""// Blender's point fractions (want_color 0) or Color of cell (cell, level), as its Voronoi
+// Texture computes them from the cell's key (docs/blender_pattern.md).
+void blender_fractions_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed,
+                           int want_color, {fractions})
 {{
     fraction_x = 0.0;
     fraction_y = 0.0;
     fraction_z = 0.0;
     fraction_w = 0.0;
-    if ((hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4) && salt != SALT_RANDOM) {{
+    int salt = want_color ? SALT_COLOR : SALT_POINT;
 {_blender_key(d)}
 {_blender_fractions(d)}
+}}
+
+// The hash of cell (cell, level) as 4 floats in [0, 1]: the fractions of its feature point
+// (SALT_POINT; placed by jitter) or its Color (SALT_COLOR). Our hashes: ints in
+// [0, 2^24) times UNIT; Blender's: blender_fractions.
+void cell_fractions_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed, int salt,
+                        {fractions})
+{{
+    if (hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4) {{
+        blender_fractions_{d}d(hash, {cells}, level, seed, salt == SALT_COLOR,
+                              fraction_x, fraction_y, fraction_z, fraction_w);
         return;
     }}
     int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4 ? HASH_PCG : hash, {cells},
-                  level, seed, salt, hash_x, hash_y, hash_z, hash_w);
+    cell_hash_{d}d(hash, {cells}, level, seed, salt, hash_x, hash_y, hash_z, hash_w);
 {_axes(4, lambda a: f"    fraction_{a} = float(hash_{a}) * UNIT;")}
+}}
+
+// The Random output of cell (cell, level): the split hash's (PCG under a Blender hash).
+float random_value_{d}d(int split_hash, {_params(d, "int", "cell_")}, int level, int seed)
+{{
+    int hash_x, hash_y, hash_z, hash_w;
+    cell_hash_{d}d(split_hash, {cells}, level, seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
+    return float(hash_x) * UNIT;
+}}
+
+// PCG's Random value of a cell (random_value_{d}d under a Blender hash).
+float pcg_random_{d}d({_params(d, "int", "cell_")}, int level, int seed)
+{{
+    int extra = key_extra(seed, level, SALT_RANDOM);
+    int {pcg_outs};
+    {pcg.name}({pcg_args}, {pcg_outs});
+    return float(bits_0) * UNIT;
 }}
 """
 
@@ -457,21 +486,20 @@ void blender_smooth_f1_{d}d(CellularSettings settings, {_params(d, "float", "coo
     float h = -1.0;
 {chr(10).join(loops)}
 {i}float fraction_x, fraction_y, fraction_z, fraction_w;
-{i}cell_fractions_{d}d(settings.hash, {_axes(d, lambda a: f"cell_{a} + offset_{a}", ", ")}, 0, settings.seed, SALT_POINT,
-{i}                   fraction_x, fraction_y, fraction_z, fraction_w);
+{i}{_axes(d, lambda a: f"int key_{a} = cell_{a} + offset_{a};", " ")}
+{i}blender_fractions_{d}d(settings.hash, {_names(d, "key_")}, 0, settings.seed, 0,
+{i}                      fraction_x, fraction_y, fraction_z, fraction_w);
 {_axes(d, lambda a: f"{i}float point_{a} = float(offset_{a}) + jitter(settings, fraction_{a});")}
 {i}float point_distance = {"abs(point_x - local_x)" if d == 1 else f"metric_distance(settings, metric_value_{d}d(settings, " + _axes(d, lambda a: f"point_{a} - local_{a}", ", ") + "))"};
 {i}h = h == -1.0 ? 1.0 : smoothstep(0.0, 1.0, 0.5 + 0.5 * (smooth_distance - point_distance) / smoothness);
 {i}float correction = smoothness * h * (1.0 - h);
 {i}smooth_distance = mix(smooth_distance, point_distance, h) - correction;
 {i}correction /= 1.0 + 3.0 * smoothness;
-{i}cell_fractions_{d}d(settings.hash, {_axes(d, lambda a: f"cell_{a} + offset_{a}", ", ")}, 0, settings.seed, SALT_COLOR,
-{i}                   fraction_x, fraction_y, fraction_z, fraction_w);
+{i}blender_fractions_{d}d(settings.hash, {_names(d, "key_")}, 0, settings.seed, 1,
+{i}                      fraction_x, fraction_y, fraction_z, fraction_w);
 {i}smooth_color = mix(smooth_color, color(fraction_x, fraction_y, fraction_z), h) - correction;
 {_axes(d, lambda a: f"{i}smooth_{a} = mix(smooth_{a}, point_{a}, h) - correction;")}
-{i}cell_fractions_{d}d(settings.hash, {_axes(d, lambda a: f"cell_{a} + offset_{a}", ", ")}, 0, settings.seed, SALT_RANDOM,
-{i}                   fraction_x, fraction_y, fraction_z, fraction_w);
-{i}smooth_random = mix(smooth_random, fraction_x, h) - correction;
+{i}smooth_random = mix(smooth_random, pcg_random_{d}d({_names(d, "key_")}, 0, settings.seed), h) - correction;
 {closes}
     distance = smooth_distance;
     cell_color = smooth_color;
@@ -816,8 +844,7 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
     {_position_outputs(d)}
     cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, fraction_x, fraction_y, fraction_z, fraction_w);
     cell_color = color(fraction_x, fraction_y, fraction_z);
-    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_RANDOM, fraction_x, fraction_y, fraction_z, fraction_w);
-    random = fraction_x;
+    random = random_value_{d}d(settings.split_hash, {cells}, level, settings.seed);
 }}
 """
 

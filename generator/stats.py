@@ -17,7 +17,7 @@ from addon import vocabulary as vocab
 
 from .oracle import brute_force
 from .reference import Settings, query_points, sanitize, search
-from .tables import DIMENSIONS, tables
+from .tables import PAPER_DIMENSIONS, tables
 
 GRIDS = {choice.identifier.lower(): choice.code for choice in vocab.GRID.choices}
 
@@ -52,7 +52,7 @@ def _case(args) -> dict:
                                  max_depth=2), vectors, w)
 
 
-def visit_statistics(queries: int = 1000, metric: int = 0, dimensions=DIMENSIONS) -> dict:
+def visit_statistics(queries: int = 1000, metric: int = 0, dimensions=PAPER_DIMENSIONS) -> dict:
     result = {"queries": queries, "metric": metric, "visits": {}, "neighbors": {},
               "primaries": {}, "regions": {}}
     cases = [(d, grid, n, metric, queries) for d in dimensions for grid in GRIDS.values()
@@ -61,7 +61,7 @@ def visit_statistics(queries: int = 1000, metric: int = 0, dimensions=DIMENSIONS
     ordered = sorted(cases, reverse=True)
     with ProcessPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
         rows = dict(zip(ordered, pool.map(_case, ordered)))
-    for d in DIMENSIONS:
+    for d in PAPER_DIMENSIONS:
         T = tables(d)
         result["neighbors"][str(d)] = T.n_neighbors
         result["primaries"][str(d)] = T.n_primaries

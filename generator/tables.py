@@ -27,6 +27,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 DIMENSIONS = (1, 2, 3, 4)
+PAPER_DIMENSIONS = (2, 3, 4)  # the paper's (its visit statistics); 1D is ours
 
 
 def _primary_offsets(d: int) -> list[tuple[int, ...]]:

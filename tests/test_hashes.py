@@ -152,3 +152,69 @@ def test_seed_level_and_salt_change_the_hash(kind):
         for byte in range(3):
             equal = ((other >> 8 * byte) & 255) == ((base >> 8 * byte) & 255)
             assert np.mean(equal) < 0.05, (args, byte)
+
+
+# ---- 1D (cells along W) -------------------------------------------------------------
+
+@pytest.mark.parametrize("cell, level, seed, salt", KEYS)
+def test_1d_pcg_is_pcg3d_of_the_cell_the_key_and_zero(cell, level, seed, salt):
+    got = [int(h) for h in hashes.cell_hash("PCG", [np.int64(cell[0])], level, seed, salt)]
+    assert got == _pcg_textbook([cell[0] % M32, _extra(seed, level, salt), 0])
+
+
+@pytest.mark.parametrize("cell, level, seed, salt", KEYS)
+def test_1d_mcg_equals_park_miller_with_big_integers(cell, level, seed, salt):
+    got = [int(h) for h in hashes.cell_hash("MCG", [np.int64(cell[0])], level, seed, salt)]
+    assert got == _park_miller_textbook([cell[0] * 73856093, _extra(seed, level, salt)], 3)
+
+
+@pytest.mark.parametrize("cell, level, seed, salt", KEYS)
+def test_1d_permutation_looks_up_a_second_coordinate_zero(cell, level, seed, salt):
+    got = [int(h) for h in hashes.cell_hash("PERMUTATION", [np.int64(cell[0])], level, seed, salt)]
+    assert got == _permutation_textbook([cell[0], 0], _extra(seed, level, salt), 3)
+
+
+@pytest.mark.parametrize("kind", ("PCG", "MCG", "PERMUTATION"))
+def test_1d_outputs_vary_and_are_not_copies_of_each_other(kind):
+    x = np.arange(-128, 128)
+    outputs = hashes.cell_hash(kind, [x], 0, 0, 0)
+    assert len(outputs) == 3
+    for a in outputs:
+        assert a.min() >= 0 and a.max() < 2 ** 24 and len(np.unique(a)) > 0.95 * len(a)
+    for i in range(3):
+        for j in range(i + 1, 3):
+            for byte in range(3):
+                equal = ((outputs[i] >> 8 * byte) & 255) == ((outputs[j] >> 8 * byte) & 255)
+                assert np.mean(equal) < 0.05, (i, j, byte)
+
+
+# ---- Blender 5's integer hash -------------------------------------------------------
+
+def test_blender5_compiled_equals_its_statement_text():
+    """kernels' BLENDER_5 fractions (the numba translation, the key offset of seed and
+    level, the float32 scaling) equal the statements run in Python."""
+    from addon import vocabulary as vocab
+    from generator import kernels
+    from generator.reference import Settings
+    rng = np.random.default_rng(9)
+    for d in (2, 3, 4):
+        cells = np.concatenate([rng.integers(-2 ** 31, 2 ** 31, (300, d)),
+                                np.array([[-2 ** 31] * d, [2 ** 31 - 1] * d, [0] * d])])
+        levels = rng.integers(0, 5, len(cells))
+        for seed in (0, 7, -123456789):
+            P = kernels.params(Settings(dimensions=d, hash=vocab.HASH.code("BLENDER_5"),
+                                        seed=seed), 1)
+            compiled = kernels.fractions_of_cells(P, cells, levels, hashes.SALT_POINT)
+            key = [(hashes.I32.of(cells[:, k]) + hashes.I32.of(hashes.blender_offset(seed, levels, k))).v
+                   for k in range(d)]
+            python = hashes.blender5_fractions(key)
+            for k in range(d):
+                assert np.array_equal(compiled[:, k], python[k]), (d, seed, k)
+            assert np.all((compiled[:, :d] >= 0) & (compiled[:, :d] <= 1))
+
+
+def test_blender_key_offset_is_zero_for_seed_0_at_level_0_only():
+    for k in range(4):
+        assert int(hashes.blender_offset(0, 0, k)) == 0
+        assert 0 < int(hashes.blender_offset(1, 0, k)) <= hashes.BLENDER_OFFSET_MASK
+        assert 0 < int(hashes.blender_offset(0, 1, k)) <= hashes.BLENDER_OFFSET_MASK
