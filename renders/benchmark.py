@@ -32,11 +32,15 @@ WORKLOADS = {
     # node takes many seconds) and the whole run must stay within ~20 minutes on 2 cores.
     "full": dict(resolution=512, samples=4, nodes=4, nodes_4d=1, rounds=3,
                  scene_resolution=(320, 180), scene_samples={"rock": 4, "flake": 1},
-                 scene_rounds=1, scene_renders=2),
+                 scene_rounds=1, scene_renders=2, scene_compare_rounds=3, scene_compare_renders=4),
     "quick": dict(resolution=16, samples=1, nodes=1, nodes_4d=1, rounds=1,
                   scene_resolution=(16, 9),
-                  scene_samples={"rock": 1, "flake": 1}, scene_rounds=0, scene_renders=1),
+                  scene_samples={"rock": 1, "flake": 1}, scene_rounds=0, scene_renders=1,
+                  scene_compare_rounds=0, scene_compare_renders=1),
 }
+# The scene rows of the Blender Voronoi comparison (configs.in_voronoi_comparison) get
+# more rounds and renders: they are compared net of the empty scene, a small difference
+# of two whole renders.
 WORKER_CODE = """
 import json, os
 from renders.bench import {module}
@@ -55,7 +59,8 @@ def parse_args(argv=None):
     ap.add_argument("--only", action="append", default=[], metavar="TEXT",
                     help="keep configurations whose name contains TEXT (repeatable); "
                     "the empty shaders and the baselines of those kept always run")
-    for key in ("resolution", "samples", "nodes", "nodes_4d", "rounds", "scene_rounds"):
+    for key in ("resolution", "samples", "nodes", "nodes_4d", "rounds", "scene_rounds",
+                "scene_compare_rounds"):
         ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
     ap.add_argument("--cellular-osl", type=Path, help="benchmark this Cellular Noise "
                     "source instead of osl/cellular_noise.osl (for experiments)")
@@ -72,6 +77,11 @@ def select(configs: list[dict], only: list[str]) -> list[dict]:
             keep |= {C.worley_counterpart(cfg), C.blender_counterpart(cfg)}
     for cfg in [c for c in configs if c["name"] in keep and c["kind"] != "scene"]:
         keep.add(C.empty_name(cfg["system"], cfg["nodes"]))
+    # a Blender Voronoi comparison row needs the others of its scene (the empty one first)
+    compared = {c["scene"] for c in configs if c["name"] in keep and c["kind"] == "scene"
+                and C.in_voronoi_comparison(c)}
+    keep |= {c["name"] for c in configs if c["kind"] == "scene" and c["scene"] in compared
+             and C.in_voronoi_comparison(c)}
     return [c for c in configs if c["name"] in keep]
 
 
@@ -108,19 +118,32 @@ def run_all(spec: dict) -> dict:
     return merged
 
 
+def scene_plan(spec: dict, cfg: dict) -> tuple[int, int]:
+    """(rounds, renders per round) of a scene configuration."""
+    if C.in_voronoi_comparison(cfg):
+        return spec["scene_compare_rounds"], spec["scene_compare_renders"]
+    return spec["scene_rounds"], spec["scene_renders"]
+
+
 def run_scenes(spec: dict, scene_cfgs: list[dict]) -> tuple[dict, str]:
     """Each scene variant in a fresh process per round (scenes.build empties the file),
     the variants interleaved round by round. Returns results and a note for the table."""
     results = {c["name"]: {"times": [], "first": []} for c in scene_cfgs}
-    if spec["scene_rounds"] == 0:  # --quick: each scene compiles for a minute
+    rounds = max((scene_plan(spec, c)[0] for c in scene_cfgs), default=0)
+    if rounds == 0:  # --quick: each scene compiles for seconds
         return results, "not run (scene rounds 0, as in --quick)."
     try:
-        for r in range(spec["scene_rounds"]):
+        for r in range(rounds):
             for cfg in scene_cfgs:
-                out = run_worker(dict(spec, **cfg, configs=[]), module="scene_worker")
+                cfg_rounds, renders = scene_plan(spec, cfg)
+                if r >= cfg_rounds:
+                    continue
+                out = run_worker(dict(spec, **cfg, scene_renders=renders, configs=[]),
+                                 module="scene_worker")
                 results[cfg["name"]]["times"] += out["times"]
                 results[cfg["name"]]["first"].append(out["first"])
                 results[cfg["name"]]["blender"] = out["blender"]
+                results[cfg["name"]]["census"] = out["census"]
                 print(f"[bench] scene round {r + 1}: {cfg['name']}: {out['times']}",
                       file=sys.stderr, flush=True)
     except BpyScriptError as err:
@@ -129,7 +152,9 @@ def run_scenes(spec: dict, scene_cfgs: list[dict]) -> tuple[dict, str]:
     w, h = spec["scene_resolution"]
     return results, (f"{w}×{h}, samples {spec['scene_samples']}, whole render time (not net; ratio of CPU times), "
                      f"median of {spec['scene_rounds'] * spec['scene_renders']} renders with "
-                     "persistent data after a first render, each variant in its own process.")
+                     "persistent data after a first render, each variant in its own process "
+                     f"(the rows of the Blender Voronoi comparison: {spec['scene_compare_rounds']} "
+                     f"interleaved rounds of {spec['scene_compare_renders']} renders).")
 
 
 def workload(args) -> dict:
@@ -194,7 +219,8 @@ def measure(args) -> dict:
     return dict(about=describe(spec, blender) + " Shader: " + shader + ".",
                 workload={k: v for k, v in spec.items() if k != "configs"},
                 blender=blender, machine=machine(), rows=table_rows, scenes=scene_rows,
-                scenes_note=scene_note, targets=report.targets(table_rows))
+                scenes_note=scene_note, targets=report.targets(table_rows),
+                voronoi_scenes=report.voronoi_comparison(scene_rows), commit=commit())
 
 
 def markdown(payload: dict) -> str:
@@ -203,7 +229,28 @@ def markdown(payload: dict) -> str:
         report.scaling_tables(payload["rows"]),
         "Targets (issue 10), same run:\n" + report.targets_text(payload["targets"]),
         "Production scenes (paper Table 2 style): " + payload["scenes_note"],
-        report.scene_table(payload["scenes"]) if payload["scenes"] else ""])
+        report.scene_table(payload["scenes"]) if payload["scenes"] else "",
+        voronoi_section(payload)])
+
+
+def voronoi_section(payload: dict) -> str:
+    rows = payload.get("voronoi_scenes")
+    if not rows:
+        return ""
+    return ("Production scenes against Blender's Voronoi Texture (the paper's Arnold "
+            f"comparison), commit {payload.get('commit', '?')}: each scene rebuilt with "
+            "Blender's Voronoi Texture nodes (F2-F1 as an F1 and an F2 node and a Subtract, "
+            "Seed as a Mapping offset) and with no noise; ours with the optimal order and "
+            "PCG. CPU s, medians; net = minus the empty scene's.\n\n"
+            + report.voronoi_table(rows))
+
+
+def commit() -> str:
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
+                          capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--", "renders", "osl", "addon"],
+                           cwd=REPO).returncode
+    return (head or "?") + (" (renders/osl/addon modified)" if dirty else "")
 
 
 def main(argv=None) -> int:

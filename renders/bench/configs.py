@@ -100,26 +100,51 @@ def _noise_configs() -> list[dict]:
     return out
 
 
-# The paper's Table 2: every grid with both orders (and, below, every hash).
+# The paper's Table 2: every grid with both orders and the paper's hashes (PCG beside
+# its MCG and permutation table; the Blender hashes are not the paper's question).
 SCENE_VARIANTS = (("uniform", "worley"), ("uniform", "optimal"), ("adaptive", "worley"),
                   ("adaptive", "optimal"))
+SCENE_HASHES = ("PCG", "MCG", "PERMUTATION")
+assert set(SCENE_HASHES) <= set(HASHES)
+# The paper's Arnold comparison (its Table 3), with Blender's Voronoi Texture in Arnold's
+# place: each scene rebuilt with Blender's nodes ('voronoi') and with no noise at all
+# ('empty', what the comparison subtracts), beside ours uniform and adaptive (optimal
+# order, PCG). renders/voronoi_scenes.py builds them.
+SCENE_NOISES = ("voronoi", "empty")
+VORONOI_COMPARISON = (("uniform", "optimal", "PCG"), ("adaptive", "optimal", "PCG"))
 
 
 def scene_name(scene: str, variant: str, traversal: str, hash_: str = "PCG") -> str:
     return f"{scene.capitalize()} scene, {variant} grid, {traversal} order, {hash_}"
 
 
+def scene_noise_name(scene: str, noise: str) -> str:
+    what = {"voronoi": "Blender Voronoi Texture", "empty": "empty (no noise)"}[noise]
+    return f"{scene.capitalize()} scene, {what}"
+
+
 def scene_configs(scene_list=catalogue.SCENES) -> list[dict]:
-    """Paper Table 2 style: each scene on both grids with both orders and every hash."""
-    return [dict(name=scene_name(s, v, t, h), kind="scene", system="osl", scene=s, variant=v,
-                 traversal=t, hash=h, dims=3, feature=None)
-            for s in scene_list for h in HASHES for v, t in SCENE_VARIANTS]
+    """Paper Table 2 style: each scene on both grids with both orders and every hash of
+    the paper; then each scene built with Blender's Voronoi Texture and with no noise."""
+    out = [dict(name=scene_name(s, v, t, h), kind="scene", system="osl", scene=s, variant=v,
+                traversal=t, hash=h, noise="cellular", dims=3, feature=None)
+           for s in scene_list for h in SCENE_HASHES for v, t in SCENE_VARIANTS]
+    out += [dict(name=scene_noise_name(s, n), kind="scene", system="osl", scene=s,
+                 variant="uniform", traversal=None, hash=None, noise=n, dims=3, feature=None)
+            for s in scene_list for n in SCENE_NOISES]
+    return out
+
+
+def in_voronoi_comparison(cfg: dict) -> bool:
+    """Whether a scene configuration is a row of the Blender Voronoi comparison."""
+    return cfg["noise"] != "cellular" or (
+        (cfg["variant"], cfg["traversal"], cfg["hash"]) in VORONOI_COMPARISON)
 
 
 def worley_counterpart(cfg: dict) -> str | None:
     """Name of the same Cellular configuration with Worley's order (the paper's baseline)."""
     if cfg["kind"] == "scene":
-        return None if cfg["traversal"] == "worley" else scene_name(
+        return None if cfg["traversal"] in ("worley", None) else scene_name(
             cfg["scene"], cfg["variant"], "worley", cfg["hash"])
     if cfg["kind"] != "cellular" or cfg["traversal"] != "optimal":
         return None

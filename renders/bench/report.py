@@ -167,6 +167,7 @@ def scene_rows(scene_cfgs: list[dict], results: dict) -> list[dict]:
     out = [dict(cfg, median_s=_median(results[cfg["name"]]["times"], "wall"),
                 cpu_s=_median(results[cfg["name"]]["times"], "cpu"),
                 first_render_s=_median(results[cfg["name"]]["first"], "wall"),
+                first_cpu_s=_median(results[cfg["name"]]["first"], "cpu"),
                 samples=results[cfg["name"]])
            for cfg in scene_cfgs if results.get(cfg["name"], {}).get("times")]
     by_name = {r["name"]: r for r in out}
@@ -181,4 +182,57 @@ def scene_table(table_rows: list[dict]) -> str:
               "÷ Worley order, same grid and hash"]
     body = [[r["name"], _fmt(r["first_render_s"]), _fmt(r["median_s"], 3), _fmt(r["cpu_s"], 3),
              _fmt(r["vs_worley"])] for r in table_rows]
+    return markdown_table(header, body)
+
+
+VORONOI_VARIANTS = (("Blender Voronoi Texture", "voronoi", None),
+                    ("ours, uniform grid", "cellular", "uniform"),
+                    ("ours, adaptive grid (depth 2)", "cellular", "adaptive"))
+
+
+def voronoi_comparison(scene_table_rows: list[dict]) -> list[dict]:
+    """The paper's Arnold comparison with Blender's Voronoi Texture: per scene, Blender's
+    and ours uniform and adaptive (optimal order, PCG): whole-render CPU s, CPU s net of
+    the scene with no noise, both as ratios to Blender's, and compile + JIT net of the
+    empty scene's (first render minus the median of the later ones, minus the same of
+    the empty scene: the empty scene's first render builds the BVH, the sky and so on)."""
+    rows = {}
+    for row in scene_table_rows:
+        if C.in_voronoi_comparison(row):
+            key = (row["noise"], None if row["noise"] != "cellular" else row["variant"])
+            rows[(row["scene"], key)] = row
+    out = []
+    for scene in dict.fromkeys(r["scene"] for r in scene_table_rows):
+        empty = rows.get((scene, ("empty", None)))
+        blender = rows.get((scene, ("voronoi", None)))
+        for label, noise, variant in VORONOI_VARIANTS:
+            row = rows.get((scene, (noise, variant)))
+            if row is None:
+                continue
+            entry = dict(scene=scene, variant=label, whole_s=row["cpu_s"],
+                         renders=len(row["samples"]["times"]),
+                         compile_s=row["first_cpu_s"] - row["cpu_s"])
+            entry["net_s"] = row["cpu_s"] - empty["cpu_s"] if empty else None
+            if empty:
+                entry["compile_s"] -= empty["first_cpu_s"] - empty["cpu_s"]
+            else:
+                entry["compile_s"] = None
+            if blender:
+                entry["whole_vs_blender"] = row["cpu_s"] / blender["cpu_s"]
+                blender_net = blender["cpu_s"] - empty["cpu_s"] if empty else None
+                entry["net_vs_blender"] = (entry["net_s"] / blender_net
+                                           if blender_net and blender_net > 0 else None)
+            out.append(entry)
+        if empty:
+            out.append(dict(scene=scene, variant="empty (no noise)", whole_s=empty["cpu_s"],
+                            renders=len(empty["samples"]["times"]), net_s=None, compile_s=None))
+    return out
+
+
+def voronoi_table(comparison: list[dict]) -> str:
+    header = ["Scene", "Variant", "whole render CPU s", "net of empty CPU s",
+              "whole ÷ Blender's", "net ÷ Blender's", "compile+JIT s (net of empty)"]
+    body = [[r["scene"], r["variant"], _fmt(r["whole_s"], 3), _fmt(r.get("net_s"), 3),
+             _fmt(r.get("whole_vs_blender")), _fmt(r.get("net_vs_blender")),
+             _fmt(r.get("compile_s"))] for r in comparison]
     return markdown_table(header, body)
