@@ -9,9 +9,9 @@ replaces every Cellular Noise node, keeping the rest of the material as it is:
   an offset of a Mapping node (one per Cellular node, shared by the F1 and F2 of an
   F2-F1), as a Blender user would write it. Blender's Voronoi has no Random output: its
   Color goes where Random went (Cycles converts it to a float);
-* ``noise='empty'``: by a Separate XYZ of the node's vector (Distance from X, Random from
-  Y, Color and Position the vector itself), so the scene renders everything but the
-  noise: what the benchmark subtracts to get a scene's time net of its noise.
+* ``noise='empty'``: by the node's vector times its Scale wrapped to 0..1 (Distance its
+  X, Random its Y, Color and Position the vector), so the scene renders everything but
+  the noise: what the benchmark subtracts to get a scene's time net of its noise.
 
 This is the paper's Arnold comparison (its Table 2 renders the scenes with Arnold's
 cellular noise too), with Blender's node in Arnold's place. Needs bpy.
@@ -28,6 +28,16 @@ BLENDER_FEATURES = ("F1", "F2", "F2_F1")  # what can be built from Voronoi Textu
 # Seed s moves the Voronoi's input by s times this (object units): an offset of the
 # Mapping node per Cellular node in place of our Seed input.
 SEED_STEP = (0.618034, 0.414214, 0.732051)
+
+
+# The label of every node a replacement adds (so that a reader, or a test, can tell them).
+LABEL = "replaces Cellular Noise"
+
+
+def _new(tree, kind: str):
+    node = tree.nodes.new(kind)
+    node.label = LABEL
+    return node
 
 
 def seed_offset(seed: int) -> tuple[float, float, float]:
@@ -74,7 +84,7 @@ def vector_source(tree, node):
     links = node.inputs["Vector"].links
     if links:
         return links[0].from_socket
-    return tree.nodes.new("ShaderNodeTexCoord").outputs["Generated"]
+    return _new(tree, "ShaderNodeTexCoord").outputs["Generated"]
 
 
 def voronoi_outputs(tree, node) -> dict:
@@ -83,13 +93,13 @@ def voronoi_outputs(tree, node) -> dict:
     feature = settings["feature"]
     if feature not in BLENDER_FEATURES:
         raise ValueError(f"Blender's Voronoi Texture has no {feature} to build")
-    mapping = tree.nodes.new("ShaderNodeMapping")
+    mapping = _new(tree, "ShaderNodeMapping")
     mapping.vector_type = "POINT"
     mapping.inputs["Location"].default_value = seed_offset(int(node.inputs["Seed"].default_value))
     tree.links.new(vector_source(tree, node), mapping.inputs["Vector"])
 
     def voronoi(which: str):
-        texture = tree.nodes.new("ShaderNodeTexVoronoi")
+        texture = _new(tree, "ShaderNodeTexVoronoi")
         texture.voronoi_dimensions = settings["dimensions"]
         texture.feature = which
         texture.distance = settings["distance"]
@@ -107,7 +117,7 @@ def voronoi_outputs(tree, node) -> dict:
         outputs["W"] = first.outputs["W"]
     if feature == "F2_F1":
         second = voronoi("F2")
-        difference = tree.nodes.new("ShaderNodeMath")
+        difference = _new(tree, "ShaderNodeMath")
         difference.operation = "SUBTRACT"
         tree.links.new(second.outputs["Distance"], difference.inputs[0])
         tree.links.new(first.outputs["Distance"], difference.inputs[1])
@@ -116,12 +126,22 @@ def voronoi_outputs(tree, node) -> dict:
 
 
 def empty_outputs(tree, node) -> dict:
-    """A Separate XYZ of the node's vector in its place: no noise at all."""
-    source = vector_source(tree, node)
-    split = tree.nodes.new("ShaderNodeSeparateXYZ")
-    tree.links.new(source, split.inputs[0])
-    return {"Distance": split.outputs["X"], "Random": split.outputs["Y"], "Color": source,
-            "Position": source, "W": split.outputs["Z"]}
+    """No noise in place of ``node``: its vector times its Scale, wrapped to 0..1 (two
+    Vector Math nodes), so the material downstream sees values of the noise's range that
+    vary at the noise's scale (a constant would fold the material away, and unwrapped
+    coordinates would lean the flakes' normals far beyond what the noise does)."""
+    scaled = _new(tree, "ShaderNodeVectorMath")
+    scaled.operation = "SCALE"
+    scaled.inputs["Scale"].default_value = node.inputs["Scale"].default_value
+    tree.links.new(vector_source(tree, node), scaled.inputs[0])
+    wrapped = _new(tree, "ShaderNodeVectorMath")
+    wrapped.operation = "FRACTION"
+    tree.links.new(scaled.outputs["Vector"], wrapped.inputs[0])
+    split = _new(tree, "ShaderNodeSeparateXYZ")
+    tree.links.new(wrapped.outputs["Vector"], split.inputs[0])
+    vector = wrapped.outputs["Vector"]
+    return {"Distance": split.outputs["X"], "Random": split.outputs["Y"], "Color": vector,
+            "Position": vector, "W": split.outputs["Z"]}
 
 
 def node_census() -> dict[str, int]:
