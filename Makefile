@@ -30,6 +30,18 @@ test-exhaustive: venv
 	status=$$?; $(PY) -m generator.stats tests/out/exhaustive; \
 	echo "wall time $$(( $$(date +%s) - start )) s"; exit $$status
 
+# Blender's Voronoi Texture vs ours (Hash BLENDER_5 under bpy 5.3, BLENDER_4 under 4.5) on
+# every case of tests/test_voronoi_parity.py; prints the mismatch table per case
+# (tests/out/parity/parity.md). CELLULAR_PARITY_QUERIES=N queries per case (1024).
+.PHONY: test-parity
+test-parity: venv
+	rm -rf tests/out/parity
+	start=$$(date +%s); \
+	CELLULAR_PARITY_ALL=1 $(PY) -m pytest tests/test_voronoi_parity.py -p no:cacheprovider; s1=$$?; \
+	CELLULAR_PARITY_ALL=1 $(PY45) -m pytest tests/test_voronoi_parity.py -m bpy45 -p no:cacheprovider; s2=$$?; \
+	$(PY) tests/test_voronoi_parity.py tests/out/parity; \
+	echo "wall time $$(( $$(date +%s) - start )) s"; [ $$s1 -eq 0 ] && [ $$s2 -eq 0 ]
+
 render: venv
 	$(PY) renders/render.py $(ARGS)
 
