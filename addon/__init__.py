@@ -9,6 +9,8 @@ Public API (works without the add-on being registered, e.g. from render scripts)
     addon.get_settings(node)            # {'dimensions': '3D', 'feature': 'F1', ...}
     addon.set_settings(node, feature='F2_F1', distance='MINKOWSKI')
     node.inputs['Scale'].default_value = 8.0   # value inputs are plain sockets
+    changes = []
+    node = addon.replace_voronoi(voronoi_node, changes)   # a Voronoi Texture -> Cellular Noise
 
 The node is a plain node group holding an OSL Script node, so .blend files render
 without the add-on (Cycles, Open Shading Language on; tested on the CPU, OptiX untested).
@@ -19,7 +21,8 @@ from .vocabulary import MENU_SETTINGS  # noqa: F401
 
 # The public API lives in addon/api.py, which needs bpy. It is imported on first use, so
 # that bpy-free modules of this package (the settings vocabulary) import without bpy.
-_API = ("ShaderCompileError", "get_settings", "is_cellular_node", "new_node", "set_settings")
+_API = ("ShaderCompileError", "VoronoiConversionError", "get_settings", "is_cellular_node", "new_node",
+        "replace_voronoi", "set_settings")
 __all__ = [*_API, "MENU_SETTINGS", "register", "unregister", "is_registered"]
 
 
@@ -44,7 +47,8 @@ def register():
     for cls in ui.CLASSES:
         bpy.utils.register_class(cls)
     ui.register_dropdowns()
-    bpy.types.NODE_MT_category_shader_texture.append(ui.draw_add_menu_entry)
+    for menu, draw in ui.MENU_ENTRIES:
+        getattr(bpy.types, menu).append(draw)
     bpy.types.NODE_HT_header.append(ui.draw_header_warning)
     handlers.register_handlers()
     if getattr(bpy.app, "module", False):
@@ -63,7 +67,8 @@ def unregister():
     from . import handlers, ui
     handlers.unregister_handlers()
     bpy.types.NODE_HT_header.remove(ui.draw_header_warning)
-    bpy.types.NODE_MT_category_shader_texture.remove(ui.draw_add_menu_entry)
+    for menu, draw in reversed(ui.MENU_ENTRIES):
+        getattr(bpy.types, menu).remove(draw)
     ui.unregister_dropdowns()
     for cls in reversed(ui.CLASSES):
         bpy.utils.unregister_class(cls)

@@ -8,13 +8,15 @@ with the file as well.
 """
 from __future__ import annotations
 
-from . import group_builder
+from . import group_builder, voronoi_replace
 from .node_settings import get_settings, set_settings
 from .osl_compiler import ShaderCompileError
 from .recognise import ERROR_KEY, NODE_LABEL, is_cellular_node
 from .vocabulary import MENU_BY_KEYWORD
+from .voronoi_replace import VoronoiConversionError
 
-__all__ = ["ShaderCompileError", "get_settings", "is_cellular_node", "new_node", "set_settings"]
+__all__ = ["ShaderCompileError", "VoronoiConversionError", "get_settings", "is_cellular_node", "new_node",
+           "replace_voronoi", "set_settings"]
 
 
 def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", grid="UNIFORM",
@@ -46,3 +48,17 @@ def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", gri
     if tree.get(ERROR_KEY):
         raise ShaderCompileError(f"Cellular Noise shader failed to compile: {tree[ERROR_KEY]}", node)
     return node
+
+
+def replace_voronoi(node, changes: list | None = None):
+    """Replace the Voronoi Texture ``node`` by a Cellular Noise node rendering the same
+    pattern (Hash Blender 5 on 5.x, Blender 4 on 4.x); return the new node.
+
+    Settings, input values, links, label, name, frame, location, width, mute, a Texture
+    Mapping (as a Mapping node) and the keyframes and drivers of its inputs carry over.
+    What renders differently or is dropped (an Exponent below 0.5, which Cellular Noise
+    clamps) is described in sentences appended to ``changes``, if given. Raises
+    VoronoiConversionError before any change for what cannot be converted.
+    """
+    return voronoi_replace.replace_voronoi(node, changes)
+

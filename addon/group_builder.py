@@ -45,7 +45,7 @@ def ensure_interface(tree):
         if lo is not None:
             socket.min_value, socket.max_value = lo, hi
         if default is not None:
-            socket.default_value = default
+            socket.default_value = bool(default) if socket_type == "NodeSocketBool" else default
         if subtype != "NONE" and hasattr(socket, "subtype"):
             socket.subtype = subtype
         socket.hide_value = hide_value

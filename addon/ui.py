@@ -5,8 +5,8 @@ from __future__ import annotations
 import bpy
 from bpy.props import EnumProperty
 
-from . import api, diagnostics, group_builder, node_settings, recognise
-from .vocabulary import MENU_SETTINGS
+from . import api, diagnostics, group_builder, node_settings, recognise, voronoi_replace
+from .vocabulary import MENU_SETTINGS, is_shown
 
 ICONS = {"ERROR": "ERROR", "WARNING": "ERROR", "INFO": "INFO"}
 
@@ -178,8 +178,10 @@ class CELLULAR_NOISE_PT_node(bpy.types.Panel):
             layout.label(text="Select a Cellular Noise node to edit it")
             return
         column = layout.column()
-        for setting in MENU_SETTINGS:
-            column.prop(node, _prop_name(setting))
+        settings = node_settings.get_settings(node)
+        for setting in MENU_SETTINGS:  # hidden as the node hides its socket (e.g. Distance in 1D)
+            if is_shown(setting.shown_when, settings):
+                column.prop(node, _prop_name(setting))
         problems = diagnostics.node_problems(node)
         if problems:
             _draw_problems(layout.box(), problems)
@@ -199,6 +201,67 @@ def draw_header_warning(self, context):
 
 def draw_add_menu_entry(self, context):
     self.layout.operator(CELLULAR_NOISE_OT_add_node.bl_idname, text="Cellular Noise", icon="TEXTURE")
+
+
+OSL_WARNING = ("Cellular Noise renders only in Cycles with Open Shading Language on (CPU, or "
+               "OptiX on the GPU): EEVEE, Workbench and the other GPU back ends no longer show "
+               "the converted material")
+
+
+def _selected_voronoi_nodes(tree) -> list:
+    return [node for node in tree.nodes if node.select and voronoi_replace.is_voronoi_node(node)]
+
+
+def replace_selected_voronoi(tree) -> tuple[list, list[str], list[str]]:
+    """Convert the selected Voronoi Texture nodes of ``tree``: (new nodes, changes, errors)."""
+    converted, changes, errors = [], [], []
+    for node in _selected_voronoi_nodes(tree):
+        name = node.name
+        try:
+            converted.append(voronoi_replace.replace_voronoi(node, changes))
+        except (voronoi_replace.VoronoiConversionError, api.ShaderCompileError, FileNotFoundError) as error:
+            errors.append(getattr(error, "message", None) or f"'{name}': {error}")
+    return converted, changes, errors
+
+
+class CELLULAR_NOISE_OT_replace_voronoi(bpy.types.Operator):
+    """Replace the selected Voronoi Texture nodes by Cellular Noise nodes with the same settings, values, links and look (Cycles OSL only)"""
+    bl_idname = "node.cellular_replace_voronoi"
+    bl_label = "Replace with Cellular Noise"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        tree = _edit_tree(context)
+        if tree is None or not _selected_voronoi_nodes(tree):
+            cls.poll_message_set("Select a Voronoi Texture node in a shader editor")
+            return False
+        return True
+
+    def execute(self, context):
+        tree = _edit_tree(context)
+        if tree is None:
+            self.report({"ERROR"}, "Needs a shader editor")
+            return {"CANCELLED"}
+        converted, changes, errors = replace_selected_voronoi(tree)
+        for message in errors:
+            self.report({"ERROR"}, message)
+        if not converted:
+            return {"CANCELLED"}
+        count = len(converted)
+        self.report({"INFO"}, f"Converted {count} Voronoi Texture node{'s' * (count != 1)} to Cellular Noise")
+        self.report({"WARNING"}, OSL_WARNING)
+        for message in changes:
+            self.report({"WARNING"}, message)
+        return {"FINISHED"}
+
+
+def draw_replace_menu_entry(self, context):
+    """Node menu and node context menu of the shader editor."""
+    if _edit_tree(context) is None:
+        return
+    self.layout.separator()
+    self.layout.operator(CELLULAR_NOISE_OT_replace_voronoi.bl_idname, icon="TEXTURE")
 
 
 # --- the sidebar dropdowns (the only dropdowns in 4.5, where groups have no Menu sockets)
@@ -238,5 +301,13 @@ CLASSES = (
     CELLULAR_NOISE_OT_enable_osl,
     CELLULAR_NOISE_OT_restore_shader,
     CELLULAR_NOISE_OT_recompile,
+    CELLULAR_NOISE_OT_replace_voronoi,
     CELLULAR_NOISE_PT_node,
+)
+
+# (menu, draw function) pairs appended on register
+MENU_ENTRIES = (
+    ("NODE_MT_category_shader_texture", draw_add_menu_entry),
+    ("NODE_MT_node", draw_replace_menu_entry),
+    ("NODE_MT_context_menu", draw_replace_menu_entry),
 )

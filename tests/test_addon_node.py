@@ -10,8 +10,10 @@ from bpy_runner import bpy_version, run_bpy_functions
 
 pytestmark = pytest.mark.bpy45
 MENU = bpy_version() >= (5, 0)
-INPUTS = ["Dimensions", "Feature", "Distance", "Grid", "Vector", "W", "Scale", "Randomness", "Exponent",
-          "Seed", "Max Depth", "Split Probability", "Density Gradient", "Density Offset", "Hash", "Traversal"]
+# Voronoi Texture's inputs in its order (Vector .. Randomness), then ours.
+INPUTS = ["Dimensions", "Feature", "Distance", "Grid", "Vector", "W", "Scale", "Detail", "Roughness", "Lacunarity",
+          "Smoothness", "Exponent", "Randomness", "Normalize", "Seed", "Max Depth", "Split Probability",
+          "Density Gradient", "Density Offset", "Hash", "Traversal"]
 
 
 # The bpy-side functions, in the order they run.
@@ -33,18 +35,29 @@ def test_new_node_is_a_group_with_voronoi_like_sockets(facts):
     assert [name for name, _ in r["inputs"]] == INPUTS
     menu_type = "NodeSocketMenu" if MENU else "NodeSocketInt"
     assert {t for name, t in r["inputs"] if name in ("Dimensions", "Feature", "Hash")} == {menu_type}
-    assert r["outputs"] == ["Distance", "Color", "Position", "W", "Random"]
+    assert r["outputs"] == ["Distance", "Color", "Position", "W", "Radius", "Random"]
 
 
 def test_settings_read_back_as_set_and_unused_sockets_hide(facts):
     r = facts["settings_round_trip"]
     assert r["4d"] == dict(dimensions="4D", feature="F2_F1", distance="MINKOWSKI", grid="ADAPTIVE",
                            hash="PCG", traversal="OPTIMAL")
-    assert r["hidden_4d"] == []
+    assert r["hidden_4d"] == ["Smoothness"]
     assert r["2d"]["dimensions"] == "2D" and r["2d"]["feature"] == "F2_F1"  # 'F2-F1' is an alias
     assert r["hidden_2d"] == ["Density Gradient", "Density Offset", "Exponent", "Max Depth",
-                              "Split Probability", "W"]
-    assert r["hidden_outputs_2d"] == ["W"]
+                              "Smoothness", "Split Probability", "W"]
+    assert r["hidden_outputs_2d"] == ["Radius", "W"]
+    # 1D has one distance: the Distance menu hides with the Vector, as in Voronoi.
+    assert r["hidden_1d"] == ["Density Gradient", "Density Offset", "Distance", "Exponent", "Max Depth",
+                              "Smoothness", "Split Probability", "Vector"]
+    # N-Sphere Radius is Euclidean and has no octaves: Distance (even if Minkowski) and
+    # Exponent hide, and the octave inputs; the Radius output shows.
+    assert r["hidden_radius"] == ["Density Gradient", "Density Offset", "Detail", "Distance", "Exponent",
+                                  "Lacunarity", "Max Depth", "Normalize", "Roughness", "Smoothness",
+                                  "Split Probability", "W"]
+    assert r["hidden_outputs_radius"] == ["W"]
+    assert "Smoothness" not in r["hidden_smooth"] and "Exponent" not in r["hidden_smooth"]
+    assert r["normalize_type"] == "NodeSocketBool"
 
 
 def test_bad_settings_and_trees_raise_and_change_nothing(facts):
@@ -89,6 +102,12 @@ def test_editor_warns_in_header_and_panel_while_osl_is_off(facts):
                          ["prop", "cellular_noise_distance", "CHEBYCHEV"], ["prop", "cellular_noise_grid", "ADAPTIVE"],
                          ["prop", "cellular_noise_hash", "MCG"], ["prop", "cellular_noise_traversal", "WORLEY"]]
     assert not any(entry[0] == "operator" and "enable_osl" in entry[1] for entry in r["panel_ok"])
+    # The sidebar hides the Distance dropdown as the node hides its socket (1D).
+    assert [entry[1] for entry in r["panel_1d"] if entry[0] == "prop"] == [
+        "cellular_noise_dimensions", "cellular_noise_feature", "cellular_noise_grid", "cellular_noise_hash",
+        "cellular_noise_traversal"]
+    assert r["feature_items"] == ["F1", "F2", "F3", "F4", "F2_F1", "SMOOTH_F1", "DISTANCE_TO_EDGE",
+                                  "N_SPHERE_RADIUS"]
 
 
 def test_add_operator_puts_one_node_at_the_cursor(facts):
@@ -98,10 +117,11 @@ def test_add_operator_puts_one_node_at_the_cursor(facts):
 
 def test_register_unregister_three_times_leaves_nothing(facts):
     r = facts["register_unregister_three_times"]
-    empty = {"handlers": 0, "menu": 0, "header": 0, "operators": [False, False], "dropdown": False}
+    empty = {"handlers": 0, "menu": 0, "header": 0, "operators": [False, False, False], "dropdown": False}
     assert r["before"] == empty
     assert r["after"] == [empty] * 3
-    assert r["registered"] == [{"handlers": 3, "menu": 1, "header": 1, "operators": [True, True],
+    # menu: Add > Texture, and Replace with Cellular Noise in the Node and context menus
+    assert r["registered"] == [{"handlers": 3, "menu": 3, "header": 1, "operators": [True, True, True],
                                 "dropdown": True}] * 3
 
 

@@ -36,6 +36,13 @@ def settings_round_trip() -> dict:
     addon.set_settings(node, dimensions='2D', feature='F2-F1', distance='EUCLIDEAN', grid='UNIFORM')
     out.update({"2d": addon.get_settings(node), "hidden_2d": _hidden(node.inputs),
                 "hidden_outputs_2d": _hidden(node.outputs)})
+    addon.set_settings(node, dimensions='1D')
+    out["hidden_1d"] = _hidden(node.inputs)
+    addon.set_settings(node, dimensions='3D', feature='N_SPHERE_RADIUS', distance='MINKOWSKI')
+    out.update({"hidden_radius": _hidden(node.inputs), "hidden_outputs_radius": _hidden(node.outputs)})
+    addon.set_settings(node, feature='SMOOTH_F1')
+    out["hidden_smooth"] = _hidden(node.inputs)
+    out["normalize_type"] = next(s for s in node.inputs if s.name == 'Normalize').bl_idname
     return out
 
 
@@ -131,6 +138,10 @@ def editor_drawing() -> dict:
     scene.cycles.shading_system = True
     out.update({"header_ok": _drawn(ui.draw_header_warning, context),
                 "panel_ok": _drawn(ui.CELLULAR_NOISE_PT_node.draw, context)})
+    addon.set_settings(node, dimensions='1D')
+    out["panel_1d"] = _drawn(ui.CELLULAR_NOISE_PT_node.draw, context)
+    out["feature_items"] = [item.identifier for item in
+                            node.bl_rna.properties['cellular_noise_feature'].enum_items]
     return out
 
 
@@ -154,12 +165,14 @@ def register_unregister_three_times() -> dict:
     def snapshot():
         handlers = [f.__module__ for name in ('load_post', 'render_pre', 'depsgraph_update_post')
                     for f in getattr(bpy.app.handlers, name)]
-        menu = [f.__module__ for f in bpy.types.NODE_MT_category_shader_texture._dyn_ui_initialize()]
+        menu = [f.__module__ for m in ('NODE_MT_category_shader_texture', 'NODE_MT_node', 'NODE_MT_context_menu')
+                for f in getattr(bpy.types, m)._dyn_ui_initialize()]
         header = [f.__module__ for f in bpy.types.NODE_HT_header._dyn_ui_initialize()]
         return {"handlers": sum(m.startswith('addon') for m in handlers),
                 "menu": sum(m.startswith('addon') for m in menu),
                 "header": sum(m.startswith('addon') for m in header),
-                "operators": [hasattr(bpy.types, n) for n in ('NODE_OT_cellular_noise_add', 'NODE_PT_cellular_noise')],
+                "operators": [hasattr(bpy.types, n) for n in ('NODE_OT_cellular_noise_add', 'NODE_PT_cellular_noise',
+                                                              'NODE_OT_cellular_replace_voronoi')],
                 "dropdown": hasattr(bpy.types.ShaderNodeGroup, 'cellular_noise_feature')}
     out = {"before": snapshot(), "registered": [], "after": []}
     for _ in range(3):
