@@ -55,9 +55,15 @@ def ensure_interface(tree):
             add(setting.socket, menu_type, setting.description, parent=parent)
             return
         # 4.5: an Int socket whose tooltip lists the codes the sidebar dropdown writes.
-        codes = "; ".join(f"{c.code} = {c.label}" for c in setting.choices)
-        add(setting.socket, menu_type, f"{setting.description} ({codes})", setting.default_code,
+        description = _int_menu_description(setting)
+        add(setting.socket, menu_type, description, setting.default_code,
             setting.min_code, setting.max_code, parent=parent)
+        socket = interface_socket(tree, setting.socket)
+        if socket.socket_type == "NodeSocketInt":  # an older group: its range and codes grow
+            if (socket.min_value, socket.max_value) != (setting.min_code, setting.max_code):
+                socket.min_value, socket.max_value = setting.min_code, setting.max_code
+            if socket.description != description:
+                socket.description = description
 
     for output in OUTPUTS:
         if ("OUTPUT", output.socket) not in existing:
@@ -76,6 +82,36 @@ def ensure_interface(tree):
     for setting in MENU_SETTINGS:
         if setting.advanced:
             add_menu(setting, parent=panel)
+
+
+def _int_menu_description(setting) -> str:
+    codes = "; ".join(f"{c.code} = {c.label}" for c in setting.choices)
+    return f"{setting.description} ({codes})"
+
+
+def out_of_date(tree) -> str:
+    """Why a group's interface or menus lag behind the vocabulary (a group built before
+    a setting, socket or choice was added), or ''."""
+    missing = [name for in_out, name in _vocabulary_sockets()
+               if interface_socket(tree, name, in_out) is None]
+    if missing:
+        return "it lacked the socket(s) " + ", ".join(missing)
+    for setting in MENU_SETTINGS:
+        labels = [c.label for c in setting.choices]
+        switch = next((n for n in tree.nodes if n.bl_idname == "GeometryNodeMenuSwitch"
+                       and n.label == setting.socket), None)
+        socket = interface_socket(tree, setting.socket)
+        if switch is not None and [item.name for item in switch.enum_items] != labels:
+            return f"its {setting.socket} menu lacked choices"
+        if socket.socket_type == "NodeSocketInt" and socket.max_value != setting.max_code:
+            return f"its {setting.socket} codes lacked choices"
+    return ""
+
+
+def _vocabulary_sockets():
+    yield from (("OUTPUT", output.socket) for output in OUTPUTS)
+    yield from (("INPUT", setting.socket) for setting in MENU_SETTINGS)
+    yield from (("INPUT", value.socket) for value in VALUE_INPUTS)
 
 
 def _menu_switches(tree, group_in) -> dict:

@@ -34,10 +34,13 @@ def upgrade_file() -> list[str]:
         coordinates = recognise.coordinates_node(tree)
         texts_present = script is not None and script.script is not None \
             and coordinates is not None and coordinates.script is not None
-        if made_by == installed and texts_present:
+        lagging = group_builder.out_of_date(tree) if made_by == installed else ""
+        if made_by == installed and texts_present and not lagging:
             continue
-        why = "shader text was missing" if made_by == installed else \
-            f"upgraded from {shader_source.version_string(made_by)}"
+        if made_by != installed:
+            why = f"upgraded from {shader_source.version_string(made_by)}"
+        else:
+            why = "shader text was missing" if not texts_present else f"rebuilt: {lagging}"
         ok, message = group_builder.refresh_tree(tree)
         done.append(f"'{tree.name}': {why}" + ("" if ok else f"; the shader failed to compile: {message}"))
     for node in recognise.iter_cellular_nodes():

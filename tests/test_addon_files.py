@@ -82,6 +82,17 @@ def test_file_saved_by_1_0_0_upgrades_and_renders_like_a_new_node():
     assert bpy_version() >= (5, 3), "the file was saved by bpy 5.3"
     r = run_bpy_function(f"{SIDE}:upgrade_saved_file", path=str(MADE_BY_1_0_0), timeout=180)
     assert r["made_by"] == "1.0.0"
+    # Opening it added the sockets 1.0.0 lacked after its own (links keep their sockets)
+    # and rebuilt its menus with the new choices.
+    assert "rebuilt: it lacked the socket(s) Radius, Detail" in r["log"] or "upgraded from 1.0.0" in r["log"]
+    assert r["inputs"][:14] == ["Dimensions", "Feature", "Distance", "Grid", "Vector", "W", "Scale", "Randomness",
+                                "Exponent", "Seed", "Max Depth", "Split Probability", "Density Gradient",
+                                "Density Offset"]
+    assert sorted(r["inputs"][14:]) == sorted(["Detail", "Roughness", "Lacunarity", "Smoothness", "Normalize",
+                                              "Hash", "Traversal"])
+    assert r["outputs"] == ["Distance", "Color", "Position", "W", "Random", "Radius"]
+    assert r["new_choices"]["dimensions"] == "1D" and r["new_choices"]["feature"] == "SMOOTH_F1"
+    assert "Distance" in r["hidden_new"] and "Smoothness" not in r["hidden_new"]
     assert r["settings"] == dict(dimensions="3D", feature="F1", distance="EUCLIDEAN", grid="UNIFORM",
                                  hash="PCG", traversal="OPTIMAL")
     nodes = ["Cellular Noise Coordinates", "Cellular Noise OSL"]

@@ -165,7 +165,13 @@ def upgrade_saved_file(path: str) -> dict:
     group = bpy.data.node_groups[GROUP]
     node = _node()
     out = {"log": log, "made_by": group[recognise.VERSION_KEY], "settings": addon.get_settings(node),
-           "before": _group_parts(group)}
+           "before": _group_parts(group), "inputs": [s.name for s in node.inputs],
+           "outputs": [s.name for s in node.outputs]}
+    # Choices the file's group did not have work once the file is open (then set back).
+    addon.set_settings(node, dimensions='1D', feature='SMOOTH_F1')
+    out["new_choices"] = addon.get_settings(node)
+    out["hidden_new"] = sorted(s.name for s in node.inputs if s.hide)
+    addon.set_settings(node, **out["settings"])
     bpy.ops.node.cellular_noise_restore_shader(group=group.name)
     out["after"] = _group_parts(group)
     out["problems"] = messages(diagnostics.node_problems(node))
