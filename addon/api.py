@@ -23,11 +23,12 @@ def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", gri
              *, hash="PCG", traversal="OPTIMAL"):
     """Add a Cellular Noise node to ``node_tree`` (a material's or a group's shader tree).
 
-    Keywords take Blender-style enum spellings: dimensions '2D' | '3D' | '4D';
-    feature 'F1' | 'F2' | 'F3' | 'F4' | 'F2_F1' (also 'F2-F1', the difference F2 - F1);
-    distance 'EUCLIDEAN' | 'MANHATTAN' | 'CHEBYCHEV' | 'MINKOWSKI'; grid 'UNIFORM' |
-    'ADAPTIVE'; hash 'PCG' | 'MCG' | 'PERMUTATION'; traversal 'OPTIMAL' | 'WORLEY'. Value inputs are
-    ordinary sockets: ``node.inputs['Scale'].default_value = 8``.
+    Keywords take Blender-style enum spellings: dimensions '1D' | '2D' | '3D' | '4D';
+    feature 'F1' | 'F2' | 'F3' | 'F4' | 'F2_F1' (also 'F2-F1', the difference F2 - F1) |
+    'SMOOTH_F1' | 'DISTANCE_TO_EDGE' | 'N_SPHERE_RADIUS'; distance 'EUCLIDEAN' |
+    'MANHATTAN' | 'CHEBYCHEV' | 'MINKOWSKI'; grid 'UNIFORM' | 'ADAPTIVE'; hash 'PCG' |
+    'MCG' | 'PERMUTATION' | 'BLENDER_5' | 'BLENDER_4'; traversal 'OPTIMAL' | 'WORLEY'.
+    Value inputs are ordinary sockets: ``node.inputs['Scale'].default_value = 8``.
 
     Returns the ShaderNodeGroup. Raises ValueError for an unknown choice and
     ShaderCompileError (node attached, left in the tree) when the shader does not compile.

@@ -77,8 +77,11 @@ def replace_voronoi(node, changes: list | None = None):
     name, active = node.name, tree.nodes.active == node
     select = node.select
     notes.extend(_retarget_animation(tree, node, new))
+    temporary = _new_paths(new)
     tree.nodes.remove(node)
-    new.name = name  # a rename moves the node's animation paths with it
+    new.name = name  # a rename moves the node's animation paths with it (not all readers')
+    if tree.animation_data is not None:
+        _retarget_readers(tree, tree.animation_data, dict(zip(temporary, _new_paths(new))))
     new.select = select
     if active:
         tree.nodes.active = new
@@ -251,15 +254,20 @@ def _channelbag_fcurves(anim):
     return action.fcurves
 
 
+def _old_paths(old) -> list[str]:
+    return [*(find_socket(old.inputs, name).path_from_id("default_value") for name in INPUTS),
+            *(old.path_from_id(prop) for prop in PROPERTY_SOCKETS)]
+
+
+def _new_paths(new) -> list[str]:
+    """Our data paths in the order of ``_old_paths``."""
+    return [find_socket(new.inputs, name).path_from_id("default_value")
+            for name in (*INPUTS, *PROPERTY_SOCKETS.values())]
+
+
 def _path_map(old, new) -> dict[str, str]:
     """Voronoi data path -> ours, for every input value and animatable property."""
-    paths = {}
-    for name in INPUTS:
-        source, target = find_socket(old.inputs, name), find_socket(new.inputs, name)
-        paths[source.path_from_id("default_value")] = target.path_from_id("default_value")
-    for prop, socket in PROPERTY_SOCKETS.items():
-        paths[old.path_from_id(prop)] = find_socket(new.inputs, socket).path_from_id("default_value")
-    return paths
+    return dict(zip(_old_paths(old), _new_paths(new)))
 
 
 def _retarget_animation(tree, old, new) -> list[str]:
@@ -282,10 +290,23 @@ def _retarget_animation(tree, old, new) -> list[str]:
                 kind = "driver" if curves == anim.drivers else "animation"
                 notes.append(f"'{old.name}': the {kind} of {path[len(prefix) + 1:]} is not carried "
                              "over (Cellular Noise has no such socket)")
-    for driver_curve in anim.drivers:  # drivers that read the old node's inputs
+    _retarget_readers(tree, anim, paths)
+    return notes
+
+
+def _retarget_readers(tree, anim, paths):
+    """Drivers of the tree that read the old node's inputs, through the tree itself or
+    the material (world, light) it belongs to, read the new node's."""
+    owners = {tree: ""}
+    for collection in (bpy.data.materials, bpy.data.worlds, bpy.data.lights):
+        owners.update({owner: "node_tree." for owner in collection if owner.node_tree == tree})
+    for driver_curve in anim.drivers:
         for variable in driver_curve.driver.variables:
             for target in variable.targets:
-                if target.id == tree and target.data_path in paths:
-                    target.data_path = paths[target.data_path]
-    return notes
+                prefix = owners.get(target.id)
+                if prefix is None or not target.data_path.startswith(prefix):
+                    continue
+                path = target.data_path[len(prefix):]
+                if path in paths:
+                    target.data_path = prefix + paths[path]
 

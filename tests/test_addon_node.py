@@ -82,6 +82,9 @@ def test_sidebar_dropdown_writes_the_socket(facts):
     r = facts["sidebar_dropdown"]
     assert r["grid"] == "ADAPTIVE"
     assert "Max Depth" not in r["hidden"] and "W" in r["hidden"]
+    assert r["radius"]["feature"] == "N_SPHERE_RADIUS" and r["radius"]["hash"] == "BLENDER_4"
+    assert r["feature_socket"] == ("N-Sphere Radius" if MENU else 7)
+    assert "Distance" in r["hidden_radius"] and "Detail" in r["hidden_radius"]
 
 
 def test_socket_edit_updates_hidden_sockets(facts):

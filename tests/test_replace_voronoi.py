@@ -54,8 +54,14 @@ def test_links_in_and_out_carry_over(facts):
 def test_keyframes_and_drivers_follow_the_inputs(facts):
     r = facts["convert_with_operator"]
     assert r["paths_before"]["keyframes"] != r["paths_after"]["keyframes"]  # the socket index moved
-    assert r["paths_after"] == {"keyframes": [r["socket_paths"]["Randomness"]],
-                                "drivers": [r["socket_paths"]["Scale"]]}
+    paths = r["socket_paths"]
+    # Normalize's keyframe follows to our socket; the Distance dropdown's is dropped (said).
+    assert r["paths_after"] == {"keyframes": sorted([paths["Randomness"], paths["Normalize"]]),
+                                "drivers": sorted([paths["Scale"], 'nodes["Value"].outputs[0].default_value'])}
+    assert r["reader_target"] == "node_tree." + paths["Scale"]  # a driver reading Scale follows it
+    texts = [text for _, text in r["reports"]]
+    assert "'My Voronoi': the animation of distance is not carried over (Cellular Noise has no such socket)" \
+        in texts
     assert r["randomness_at_10"] == pytest.approx(r["voronoi_randomness_at_10"], abs=1e-7)
     assert r["randomness_at_10"] not in (0.8, 1.0)  # frame 10 lies between the keys
     assert r["scale_driven"] == pytest.approx(6.5)

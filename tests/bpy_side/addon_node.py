@@ -78,7 +78,12 @@ def sidebar_dropdown() -> dict:
     register_addon()
     _scene, tree, node, _ = cellular_scene()
     node.cellular_noise_grid = 'ADAPTIVE'
-    return {"grid": addon.get_settings(node)["grid"], "hidden": _hidden(node.inputs)}
+    out = {"grid": addon.get_settings(node)["grid"], "hidden": _hidden(node.inputs)}
+    # The highest codes (N-Sphere Radius 7, Blender 4 hash 4) reach the socket too (4.5: Int).
+    node.cellular_noise_feature, node.cellular_noise_hash = 'N_SPHERE_RADIUS', 'BLENDER_4'
+    out.update({"radius": addon.get_settings(node), "hidden_radius": _hidden(node.inputs),
+                "feature_socket": next(s for s in node.inputs if s.name == 'Feature').default_value})
+    return out
 
 
 def socket_edit() -> dict:

@@ -51,6 +51,17 @@ def _voronoi_material(scene, plane):
     curve = _socket(voronoi.inputs, "Scale").driver_add("default_value")
     curve.driver.type = "SCRIPTED"
     curve.driver.expression = DRIVER[0]
+    voronoi.keyframe_insert("normalize", frame=1)   # moves to our Normalize socket
+    voronoi.keyframe_insert("distance", frame=1)    # a dropdown: dropped, reported
+    # A driver elsewhere that reads the Voronoi's Scale (the Value node's W: 0.3 + 0*Scale).
+    reader = value.outputs[0].driver_add("default_value")
+    reader.driver.type = "SCRIPTED"
+    variable = reader.driver.variables.new()
+    variable.name, variable.type = "scale", "SINGLE_PROP"
+    variable.targets[0].id_type = "MATERIAL"
+    variable.targets[0].id = plane.data.materials[0]
+    variable.targets[0].data_path = "node_tree." + _socket(voronoi.inputs, "Scale").path_from_id("default_value")
+    reader.driver.expression = "0.3 + 0 * scale"
     scene.frame_set(1)
     return tree, voronoi
 
@@ -73,6 +84,11 @@ def _link_names(tree, node) -> dict:
                          for s in node.inputs for link in s.links),
             "out": sorted([link.from_socket.name, link.to_node.bl_idname, link.to_socket.name]
                           for s in node.outputs for link in s.links)}
+
+
+def _reader_target(tree) -> str:
+    [reader] = [c for c in tree.animation_data.drivers if c.driver.variables]
+    return reader.driver.variables[0].targets[0].data_path
 
 
 def convert_with_operator() -> dict:
@@ -110,7 +126,8 @@ def convert_with_operator() -> dict:
             "links_before": before_links, "links_after": _link_names(tree, node),
             "paths_before": before_paths, "paths_after": _anim_paths(tree),
             "socket_paths": {k: _socket(node.inputs, k).path_from_id("default_value")
-                             for k in ("Randomness", "Scale")},
+                             for k in ("Randomness", "Scale", "Normalize", "W")},
+            "reader_target": _reader_target(tree),
             "randomness_at_10": randomness_at_10,
             "voronoi_randomness_at_10": voronoi_randomness_at_10,
             "scale_driven": _socket(node.inputs, "Scale").default_value,
