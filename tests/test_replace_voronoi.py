@@ -106,6 +106,7 @@ def test_texture_mapping_becomes_equivalent_nodes(facts):
 def test_values_used_differently_are_reported(facts):
     r = facts["clamped_values"]
     assert r["hash"] == HASH
+    assert r["vector_linked"] is False  # Generated coordinates in both (tests/test_addon_node.py)
     assert r["changes"] == [
         "'Voronoi Texture': Exponent 0.25 is used as 0.5 by Cellular Noise (Voronoi uses 0.25)",
         "'Voronoi Texture.001': Lacunarity is linked: Cellular Noise clamps its values to 0..1000, "

@@ -242,4 +242,6 @@ def clamped_values() -> dict:
     node = addon.replace_voronoi(voronoi, changes)
     addon.replace_voronoi(octaves, changes)
     return {"changes": changes, "hash": addon.get_settings(node)["hash"],
+            # unlinked stays unlinked: both nodes then take Generated coordinates
+            "vector_linked": _socket(node.inputs, "Vector").is_linked,
             "version": list(bpy.app.version[:2])}
