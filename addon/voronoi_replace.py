@@ -110,7 +110,7 @@ def _carry_over(old, new, tree, settings, notes):
         if note:
             notes.append(f"'{old.name}': {note}")
         for link in source.links:
-            tree.links.new(link.from_socket, target)
+            _relink(tree, link, link.from_socket, target)
     _texture_mapping(old, new, tree, notes)
     if _color_mapping_changed(old.color_mapping):
         notes.append(f"'{old.name}': its Color Mapping is not carried over (Cycles does not apply "
@@ -118,13 +118,19 @@ def _carry_over(old, new, tree, settings, notes):
     for name in OUTPUTS:
         source, target = find_socket(old.outputs, name), find_socket(new.outputs, name)
         for link in source.links:
-            tree.links.new(target, link.to_socket)
+            _relink(tree, link, target, link.to_socket)
     new.label = old.label
     new.parent = old.parent
     new.location = old.location
     new.width = old.width
     for attribute in ("mute", "hide", "use_custom_color", "color"):
         setattr(new, attribute, getattr(old, attribute))
+
+
+def _relink(tree, link, from_socket, to_socket):
+    new = tree.links.new(from_socket, to_socket)
+    if link.is_muted:
+        new.is_muted = True
 
 
 def _plain(value):

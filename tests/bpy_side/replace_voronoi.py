@@ -41,7 +41,7 @@ def _voronoi_material(scene, plane):
     tree.links.new(coords.outputs["Object"], _socket(voronoi.inputs, "Vector"))
     value = tree.nodes.new("ShaderNodeValue")
     value.outputs[0].default_value = 0.3
-    tree.links.new(value.outputs[0], _socket(voronoi.inputs, "W"))
+    tree.links.new(value.outputs[0], _socket(voronoi.inputs, "W")).is_muted = True  # stays muted
     tree.links.new(_socket(voronoi.outputs, "Color"), color_in)
     tree.links.new(_socket(voronoi.outputs, "Distance"), emission.inputs["Strength"])
     randomness = _socket(voronoi.inputs, "Randomness")
@@ -80,7 +80,7 @@ def _anim_paths(tree) -> dict:
 
 
 def _link_names(tree, node) -> dict:
-    return {"in": sorted([link.from_node.bl_idname, link.from_socket.name, link.to_socket.name]
+    return {"in": sorted([link.from_node.bl_idname, link.from_socket.name, link.to_socket.name, link.is_muted]
                          for s in node.inputs for link in s.links),
             "out": sorted([link.from_socket.name, link.to_node.bl_idname, link.to_socket.name]
                           for s in node.outputs for link in s.links)}
