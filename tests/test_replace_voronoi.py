@@ -24,7 +24,7 @@ def facts() -> dict:
 def test_operator_converts_the_selected_voronoi_and_says_so(facts):
     r = facts["convert_with_operator"]
     assert r["polled"] and r["result"] == ["FINISHED"]
-    assert r["voronoi_left"] == [] and r["is_cellular"]
+    assert r["voronoi_left"] == [] and r["is_cellular"] and r["problems"] == []
     kinds = [kind for kind, _ in r["reports"]]
     texts = [text for _, text in r["reports"]]
     assert texts[0] == "Converted 1 Voronoi Texture node to Cellular Noise" and kinds[0] == "INFO"

@@ -115,7 +115,9 @@ def convert_with_operator() -> dict:
     randomness_at_10 = _socket(node.inputs, "Randomness").default_value
     scene.frame_set(1)
     after = render_pixels(scene, "cellular")
+    from addon import diagnostics
     return {"polled": polled, "result": sorted(result), "reports": reports,
+            "problems": [message for _level, message in diagnostics.node_problems(node)],
             "voronoi_left": [n.name for n in tree.nodes if n.bl_idname == "ShaderNodeTexVoronoi"],
             "is_cellular": addon.is_cellular_node(node),
             "settings": addon.get_settings(node),
