@@ -12,7 +12,7 @@ pytestmark = pytest.mark.bpy45
 HASH = "BLENDER_5" if bpy_version() >= (5, 0) else "BLENDER_4"
 SIDE = "tests.bpy_side.replace_voronoi"
 FUNCTIONS = ("convert_with_operator", "poll_and_menus", "undo_restores_voronoi", "texture_mapping",
-             "clamped_values")
+             "clamped_values", "default_voronoi")
 
 
 @pytest.fixture(scope="module")
@@ -67,8 +67,23 @@ def test_keyframes_and_drivers_follow_the_inputs(facts):
     assert r["scale_driven"] == pytest.approx(6.5)
 
 
+def _same_pixels(pixels):
+    assert pixels["std_before"] > 0.02  # a pattern, not a flat image
+    assert pixels["differing"] == 0, (
+        f"{pixels['differing']} of {pixels['count']} pixels differ, by up to {pixels['max_difference']:.4g}")
+
+
+def test_default_voronoi_renders_as_before(facts):
+    """Blender's default Voronoi (3D F1 Euclidean, Vector unlinked); needs the Blender 5 /
+    Blender 4 hashes in the shader (issue 11)."""
+    r = facts["default_voronoi"]
+    assert r["changes"] == []
+    _same_pixels(r)
+
+
 def test_converted_material_renders_as_before(facts):
-    """Needs the Blender 5 / Blender 4 hashes in the shader (issue 11)."""
+    """2D Chebychev F1, Normalize on, Object coordinates; needs the Blender 5 / Blender 4
+    hashes and Normalize in the shader (issue 11)."""
     pixels = facts["convert_with_operator"]["pixels"]
     assert pixels["std_before"] > 0.02  # a pattern, not a flat image
     assert pixels["differing"] == 0, (

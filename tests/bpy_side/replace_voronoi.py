@@ -247,3 +247,23 @@ def clamped_values() -> dict:
             # unlinked stays unlinked: both nodes then take Generated coordinates
             "vector_linked": _socket(node.inputs, "Vector").is_linked,
             "version": list(bpy.app.version[:2])}
+
+
+def default_voronoi() -> dict:
+    """A Voronoi Texture with Blender's defaults (3D F1 Euclidean, Vector unlinked),
+    rendered before and after replace_voronoi: the simplest drop-in case, beside the
+    test material's (which tells a settings problem from a hash problem)."""
+    import addon
+    register_addon()
+    scene, plane = setup_scene(32)
+    tree, color_in = emission_material(plane)
+    voronoi = tree.nodes.new("ShaderNodeTexVoronoi")
+    tree.links.new(_socket(voronoi.outputs, "Color"), color_in)
+    tree.links.new(_socket(voronoi.outputs, "Distance"), color_in.node.inputs["Strength"])
+    before = render_pixels(scene, "default_voronoi")
+    changes = []
+    addon.replace_voronoi(voronoi, changes)
+    after = render_pixels(scene, "default_cellular")
+    return {"changes": changes, "max_difference": float(np.abs(before - after).max()),
+            "differing": int((np.abs(before - after) > 1e-4).any(axis=2).sum()),
+            "count": int(before.shape[0] * before.shape[1]), "std_before": float(before.std())}
