@@ -170,7 +170,9 @@ def describe(spec: dict, blender: str) -> str:
     return (f"Blender {blender} (bpy), Cycles CPU, OSL; {machine()}. Workload: "
             f"{spec['resolution']}×{spec['resolution']} orthographic plane, {spec['samples']} "
             f"spp, {spec['nodes']} noise nodes summed = {queries / 1e6:.1f} M queries per "
-            f"render ({spec['nodes_4d']} node(s) in 4D, all peers alike); persistent data, warm-up render, median of {spec['rounds']} interleaved "
+            f"render ({spec['nodes_4d']} node(s) in 4D, all peers alike; "
+            f"{min(spec['nodes'], C.NEW_FEATURE_NODES)} "
+            f"node(s) for issue 11's new features); persistent data, warm-up render, median of {spec['rounds']} interleaved "
             f"rounds (SVM rows in a second process). CPU s = CPU time of all render threads (the "
             f"steady measure on a shared machine; wall s is shown too); net = CPU s minus the "
             f"empty shader's (same graph and node count, no noise) of the same process; ratios "
@@ -228,6 +230,7 @@ def markdown(payload: dict) -> str:
         payload["about"], report.main_table(payload["rows"]),
         report.scaling_tables(payload["rows"]),
         "Targets (issue 10), same run:\n" + report.targets_text(payload["targets"]),
+        report.new_features_table(payload["rows"]),
         "Production scenes (paper Table 2 style): " + payload["scenes_note"],
         report.scene_table(payload["scenes"]) if payload["scenes"] else "",
         voronoi_section(payload)])

@@ -45,6 +45,17 @@ def test_quick_benchmark_renders_every_configuration():
         values = [float(v) for v in rows[cfg["name"]][NUMERIC_COLUMNS]]
         assert all(math.isfinite(v) for v in values), rows[cfg["name"]]
     assert "net ns per query against n" in proc.stdout
+    new_features = proc.stdout.split("New features against Blender's same feature", 1)[1]
+    for d in C.NEW_FEATURE_DIMS:
+        for feature, detail in C.NEW_FEATURES:
+            label = f"| {d}D {C.feature_label(feature, detail)} |"
+            line = next((l for l in new_features.splitlines() if l.startswith(label)), None)
+            assert line is not None, f"new-feature row {label} not printed"
+            cells = [c.strip() for c in line.strip().strip("|").split("|")][1:]
+            # ns per query of ours with each hash and of Blender's, and compile + JIT (a
+            # ratio may be empty: a tiny run can measure a net time <= 0)
+            numbers = cells[:len(C.NEW_FEATURE_HASHES) + 1] + cells[-1].split(" / ")
+            assert all(math.isfinite(float(c)) for c in numbers), line
     assert "against depth" in proc.stdout
     targets = proc.stdout.split("Targets (issue 10), same run:\n", 1)[1]
     for label, *_ in report.TARGETS + report.MEASUREMENTS:

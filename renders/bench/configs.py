@@ -4,7 +4,11 @@ A configuration is a dict (it travels to the bpy worker as JSON):
   name      unique row label
   kind      'empty' | 'cellular' | 'blender' | 'materialx' | 'scene'
   system    'osl' | 'svm' (Cycles' shading system of the scene it renders in)
-  dims, feature   dimension 2..4 and feature 0..3 = F1..F4 (None where it does not apply)
+  dims, feature   dimension 2..4 and feature code of addon/vocabulary.py's FEATURE
+            (0..3 = F1..F4, 5 Smooth F1, 6 Distance to Edge, 7 N-Sphere Radius; None
+            where it does not apply)
+  detail    Detail (octaves added on top) of kinds 'cellular' and 'blender', 0 = none
+  output    the noise node's output summed: 'Distance', or 'Radius' for N-Sphere Radius
   inputs    Script-node inputs for kind 'cellular' (socket name -> value)
   nodes     how many noise nodes its material sums (fewer in 4D, whose JIT is costly)
 """
@@ -14,6 +18,9 @@ from addon import vocabulary as vocab
 from renders import catalogue
 
 FEATURES = ("F1", "F2", "F3", "F4")
+# Row labels of the other features (vocabulary codes) the benchmark times.
+FEATURE_LABELS = {**dict(enumerate(FEATURES)), 5: "Smooth F1", 6: "Distance to Edge",
+                  7: "N-Sphere Radius"}
 HASHES = {c.identifier: c.code for c in vocab.HASH.choices}
 TRAVERSALS = {c.identifier.lower(): c.code for c in vocab.TRAVERSAL.choices}
 DEPTHS = (1, 2, 3)
@@ -26,11 +33,33 @@ def tiny_percentage(resolution: int) -> int:
     return min(100, -(-TINY_PIXELS * 100 // resolution))
 # The shader settings the configurations vary: inputs of the benchmark's node group.
 CELLULAR_INPUTS = ("Dimensions", "Feature", "Traversal", "Hash", "Grid", "MaxDepth",
-                   "SplitProbability")
+                   "SplitProbability", "Detail")
 assert set(CELLULAR_INPUTS) <= set(vocab.shader_defaults())
 # What each peer offers (see issue 6): Blender's Voronoi F1/F2 in 2D-4D, MaterialX's
 # mx_worleynoise2d/3d F1-F3 (float, vector2, vector3 outputs).
 BLENDER_FEATURES = (0, 1)
+# Issue 11's new features against Blender's same feature: (feature code, Detail), in 2D
+# and 3D, ours with PCG and with Blender 5's hash. One node each (they cost several
+# times an F1: with 4 nodes the full run would outgrow its ~15 minutes).
+NEW_FEATURES = ((5, 0), (6, 0), (7, 0), (0, 4))
+NEW_FEATURE_DIMS = (2, 3)
+NEW_FEATURE_HASHES = ("PCG", "BLENDER_5")
+NEW_FEATURE_NODES = 1
+# Blender's Voronoi feature of each code it shares with ours (its other is F2-F1, built
+# from two nodes in the scenes; ours 2 and 3, F3 and F4, it has not).
+BLENDER_FEATURE_IDS = {0: "F1", 1: "F2", 5: "SMOOTH_F1", 6: "DISTANCE_TO_EDGE",
+                       7: "N_SPHERE_RADIUS"}
+for _code, _identifier in BLENDER_FEATURE_IDS.items():
+    assert vocab.FEATURE.code(_identifier) == _code
+assert set(NEW_FEATURE_HASHES) <= set(HASHES)
+
+
+def feature_label(feature: int, detail: float = 0) -> str:
+    return FEATURE_LABELS[feature] + (f" Detail {detail:g}" if detail else "")
+
+
+def output_of(feature: int) -> str:
+    return "Radius" if feature == vocab.FEATURE.code("N_SPHERE_RADIUS") else "Distance"
 MATERIALX_DIMS = (2, 3)
 MATERIALX_FEATURES = (0, 1, 2)
 
@@ -45,30 +74,32 @@ def _empty(system: str, nodes: int) -> dict:
 
 
 def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
-                  depth: int = 0) -> str:
+                  depth: int = 0, detail: float = 0) -> str:
     grid = f" adaptive depth {depth}" if depth else ""
-    return f"Cellular {dims}D {FEATURES[feature]} {traversal}{grid} {hash_}"
+    return f"Cellular {dims}D {feature_label(feature, detail)} {traversal}{grid} {hash_}"
 
 
 def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
-             depth: int = 0) -> dict:
+             depth: int = 0, detail: float = 0) -> dict:
     inputs = {"Dimensions": dims, "Feature": feature, "Traversal": TRAVERSALS[traversal],
               "Hash": HASHES[hash_],
               "Grid": vocab.GRID.code("ADAPTIVE" if depth else "UNIFORM")}
     if depth:
         inputs.update(MaxDepth=depth, SplitProbability=0.5)
-    return dict(name=cellular_name(dims, feature, traversal, hash_, depth), kind="cellular",
-                system="osl", dims=dims, feature=feature, traversal=traversal, hash=hash_,
-                depth=depth, inputs=inputs)
+    if detail:
+        inputs.update(Detail=detail)
+    return dict(name=cellular_name(dims, feature, traversal, hash_, depth, detail),
+                kind="cellular", system="osl", dims=dims, feature=feature, traversal=traversal,
+                hash=hash_, depth=depth, detail=detail, output=output_of(feature), inputs=inputs)
 
 
-def blender_name(dims: int, feature: int, system: str = "osl") -> str:
-    return f"Blender Voronoi {dims}D {FEATURES[feature]} ({system.upper()})"
+def blender_name(dims: int, feature: int, system: str = "osl", detail: float = 0) -> str:
+    return f"Blender Voronoi {dims}D {feature_label(feature, detail)} ({system.upper()})"
 
 
-def blender(dims: int, feature: int, system: str) -> dict:
-    return dict(name=blender_name(dims, feature, system), kind="blender", system=system,
-                dims=dims, feature=feature)
+def blender(dims: int, feature: int, system: str, detail: float = 0) -> dict:
+    return dict(name=blender_name(dims, feature, system, detail), kind="blender", system=system,
+                dims=dims, feature=feature, detail=detail, output=output_of(feature))
 
 
 def materialx(dims: int, feature: int) -> dict:
@@ -82,6 +113,8 @@ def noise_configs(nodes: int, nodes_4d: int) -> list[dict]:
     out = _noise_configs()
     for cfg in out:
         cfg["nodes"] = nodes_4d if cfg["dims"] == 4 else nodes
+    for cfg in new_feature_configs():
+        out.append(dict(cfg, nodes=min(nodes, NEW_FEATURE_NODES)))
     counts = sorted({c["nodes"] for c in out})
     return [_empty(s, n) for s in ("osl", "svm") for n in counts] + out
 
@@ -97,6 +130,17 @@ def _noise_configs() -> list[dict]:
     out += [cellular(3, 0, t, depth=k) for t in TRAVERSALS for k in DEPTHS]
     out += [blender(d, f, s) for s in ("osl", "svm") for d in dims_all for f in BLENDER_FEATURES]
     out += [materialx(d, f) for d in MATERIALX_DIMS for f in MATERIALX_FEATURES]
+    return out
+
+
+def new_feature_configs() -> list[dict]:
+    """Issue 11: each new feature (and F1 with Detail 4), ours with each hash beside
+    Blender's Voronoi (OSL) with the same feature, 2D and 3D."""
+    out = []
+    for d in NEW_FEATURE_DIMS:
+        for feature, detail in NEW_FEATURES:
+            out += [cellular(d, feature, "optimal", h, detail=detail) for h in NEW_FEATURE_HASHES]
+            out.append(blender(d, feature, "osl", detail))
     return out
 
 
@@ -148,12 +192,14 @@ def worley_counterpart(cfg: dict) -> str | None:
             cfg["scene"], cfg["variant"], "worley", cfg["hash"])
     if cfg["kind"] != "cellular" or cfg["traversal"] != "optimal":
         return None
-    return cellular_name(cfg["dims"], cfg["feature"], "worley", cfg["hash"], cfg["depth"])
+    return cellular_name(cfg["dims"], cfg["feature"], "worley", cfg["hash"], cfg["depth"],
+                         cfg.get("detail", 0))
 
 
 def blender_counterpart(cfg: dict) -> str | None:
     """Name of Blender's Voronoi (OSL) with the same dimension and feature, if it has one."""
-    if cfg["kind"] not in ("cellular", "blender", "materialx") or cfg["feature"] not in BLENDER_FEATURES:
+    if cfg["kind"] not in ("cellular", "blender", "materialx") or (
+            cfg["feature"] not in BLENDER_FEATURE_IDS):
         return None
-    return blender_name(cfg["dims"], cfg["feature"], "osl")
+    return blender_name(cfg["dims"], cfg["feature"], "osl", cfg.get("detail", 0))
 

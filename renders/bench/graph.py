@@ -14,7 +14,7 @@ import bpy
 
 from addon import osl_compiler
 from renders import cycles_scene
-from renders.bench.configs import CELLULAR_INPUTS
+from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS
 from renders.bench.materialx import genosl_include_dir, worley_source
 
 REPO = Path(__file__).resolve().parents[2]
@@ -39,8 +39,10 @@ def script_group(name: str, source: str, settings: tuple[str, ...]):
         socket = script.inputs[socket_name]
         group.interface.new_socket(socket_name, in_out="INPUT", socket_type=socket.bl_idname)
         group.links.new(g_in.outputs[socket_name], socket)
-    group.interface.new_socket("Distance", in_out="OUTPUT", socket_type="NodeSocketFloat")
-    group.links.new(script.outputs["Distance"], g_out.inputs["Distance"])
+    for output in ("Distance", "Radius"):  # Radius: our N-Sphere Radius (not MaterialX's)
+        if output in script.outputs:
+            group.interface.new_socket(output, in_out="OUTPUT", socket_type="NodeSocketFloat")
+            group.links.new(script.outputs[output], g_out.inputs[output])
     return group
 
 
@@ -64,16 +66,19 @@ def _group_node(nt, cfg: dict):
     values = cfg.get("inputs") or {"Dimensions": cfg["dims"], "Feature": cfg["feature"]}
     for name, value in values.items():
         node.inputs[name].default_value = value
-    return node.inputs["Vector"], node.inputs["W"], node.outputs["Distance"]
+    return node.inputs["Vector"], node.inputs["W"], node.outputs[cfg.get("output", "Distance")]
 
 
 def _voronoi_node(nt, cfg: dict):
     node = nt.nodes.new("ShaderNodeTexVoronoi")
     node.voronoi_dimensions = f"{cfg['dims']}D"
-    node.feature = ("F1", "F2")[cfg["feature"]]
+    node.feature = BLENDER_FEATURE_IDS[cfg["feature"]]
     node.inputs["Scale"].default_value = 5.0
+    if cfg.get("detail"):
+        node.inputs["Detail"].default_value = cfg["detail"]
     w = next((s for s in node.inputs if s.identifier == "W"), None)
-    return node.inputs["Vector"], w, node.outputs["Distance"]
+    output = cfg.get("output", "Distance")
+    return node.inputs["Vector"], w, next(s for s in node.outputs if s.name == output and s.enabled)
 
 
 def _empty_node(nt, cfg: dict):

@@ -122,6 +122,35 @@ def scaling_tables(table_rows: list[dict]) -> str:
     return "\n\n".join(parts)
 
 
+def new_features_table(table_rows: list[dict]) -> str:
+    """Issue 11: each new feature against Blender's same feature, net ns per query, with
+    ours ÷ Blender's net time (below 1: ours is faster) and compile + JIT per node."""
+    by_name = {r["name"]: r for r in table_rows}
+    body = []
+    for d in C.NEW_FEATURE_DIMS:
+        for feature, detail in C.NEW_FEATURES:
+            blender = by_name.get(C.blender_name(d, feature, "osl", detail))
+            ours = [by_name.get(C.cellular_name(d, feature, "optimal", h, detail=detail))
+                    for h in C.NEW_FEATURE_HASHES]
+            if blender is None and not any(ours):
+                continue
+            cells = [f"{d}D {C.feature_label(feature, detail)}"]
+            for row in ours:
+                cells.append(_fmt(row["ns_per_query"], 1) if row else "")
+            cells.append(_fmt(blender["ns_per_query"], 1) if blender else "")
+            for row in ours:
+                cells.append(_fmt(row["vs_blender_osl"]) if row else "")
+            jit = [_fmt(_per_node_jit(r), 3) if r else "" for r in (*ours, blender)]
+            body.append(cells + [" / ".join(jit)])
+    hashes = [h.replace("_", " ").title().replace("Pcg", "PCG") for h in C.NEW_FEATURE_HASHES]
+    header = (["Feature"] + [f"ours {h} ns" for h in hashes] + ["Blender ns"]
+              + [f"ours {h} ÷ Blender" for h in hashes]
+              + ["compile+JIT s per node (" + " / ".join([*hashes, "Blender"]) + ")"])
+    return ("New features against Blender's same feature (issue 11; Blender Voronoi OSL; "
+            f"{C.NEW_FEATURE_NODES} node each, net ns per query; ÷ = net time ratio):\n\n"
+            + markdown_table(header, body))
+
+
 def _per_node_jit(row: dict) -> float:
     return row["compile_s"] / row["nodes"]
 
