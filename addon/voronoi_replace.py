@@ -109,16 +109,17 @@ def _carry_over(old, new, tree, settings, notes):
             note = _value_note(value, _plain(source.default_value), used)
         if note:
             notes.append(f"'{old.name}': {note}")
-        for link in source.links:
-            _relink(tree, link, link.from_socket, target)
+        for from_socket, muted in [(link.from_socket, link.is_muted) for link in source.links]:
+            _link(tree, from_socket, target, muted)
     _texture_mapping(old, new, tree, notes)
     if _color_mapping_changed(old.color_mapping):
         notes.append(f"'{old.name}': its Color Mapping is not carried over (Cycles does not apply "
                      "a texture node's color mapping, so the render does not change)")
     for name in OUTPUTS:
         source, target = find_socket(old.outputs, name), find_socket(new.outputs, name)
-        for link in source.links:
-            _relink(tree, link, target, link.to_socket)
+        # Read every link first: linking into an input that holds one frees the old link.
+        for to_socket, muted in [(link.to_socket, link.is_muted) for link in source.links]:
+            _link(tree, target, to_socket, muted)
     new.label = old.label
     new.parent = old.parent
     new.location = old.location
@@ -127,9 +128,9 @@ def _carry_over(old, new, tree, settings, notes):
         setattr(new, attribute, getattr(old, attribute))
 
 
-def _relink(tree, link, from_socket, to_socket):
+def _link(tree, from_socket, to_socket, muted):
     new = tree.links.new(from_socket, to_socket)
-    if link.is_muted:
+    if muted:
         new.is_muted = True
 
 

@@ -82,7 +82,7 @@ def _anim_paths(tree) -> dict:
 def _link_names(tree, node) -> dict:
     return {"in": sorted([link.from_node.bl_idname, link.from_socket.name, link.to_socket.name, link.is_muted]
                          for s in node.inputs for link in s.links),
-            "out": sorted([link.from_socket.name, link.to_node.bl_idname, link.to_socket.name]
+            "out": sorted([link.from_socket.name, link.to_node.bl_idname, link.to_socket.name, link.is_muted]
                           for s in node.outputs for link in s.links)}
 
 
