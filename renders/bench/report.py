@@ -239,7 +239,7 @@ def voronoi_comparison(scene_table_rows: list[dict]) -> list[dict]:
             if row is None:
                 continue
             entry = dict(scene=scene, variant=label, whole_s=row["cpu_s"],
-                         renders=len(row["samples"]["times"]),
+                         renders=len(row["samples"]["times"]), spread=_spread(row),
                          compile_s=row["first_cpu_s"] - row["cpu_s"])
             entry["net_s"] = row["cpu_s"] - empty["cpu_s"] if empty else None
             if empty:
@@ -254,14 +254,27 @@ def voronoi_comparison(scene_table_rows: list[dict]) -> list[dict]:
             out.append(entry)
         if empty:
             out.append(dict(scene=scene, variant="empty (no noise)", whole_s=empty["cpu_s"],
-                            renders=len(empty["samples"]["times"]), net_s=None, compile_s=None))
+                            renders=len(empty["samples"]["times"]), spread=_spread(empty),
+                            net_s=None, compile_s=None))
     return out
 
 
+def _spread(row: dict) -> tuple[float, float]:
+    """The middle half of a scene row's timed renders (CPU s): first and third quartile."""
+    cpu = sorted(t["cpu"] for t in row["samples"]["times"])
+    if len(cpu) < 4:
+        return cpu[0], cpu[-1]
+    quartiles = statistics.quantiles(cpu, n=4)
+    return quartiles[0], quartiles[2]
+
+
 def voronoi_table(comparison: list[dict]) -> str:
-    header = ["Scene", "Variant", "whole render CPU s", "net of empty CPU s",
-              "whole ÷ Blender's", "net ÷ Blender's", "compile+JIT s (net of empty)"]
-    body = [[r["scene"], r["variant"], _fmt(r["whole_s"], 3), _fmt(r.get("net_s"), 3),
+    header = ["Scene", "Variant", "whole render CPU s", "middle half of the renders",
+              "net of empty CPU s", "whole ÷ Blender's", "net ÷ Blender's",
+              "compile+JIT s (net of empty)"]
+    body = [[r["scene"], r["variant"], _fmt(r["whole_s"], 3),
+             "–".join(_fmt(v, 3) for v in r["spread"]) if r.get("spread") else "",
+             _fmt(r.get("net_s"), 3),
              _fmt(r.get("whole_vs_blender")), _fmt(r.get("net_vs_blender")),
              _fmt(r.get("compile_s"))] for r in comparison]
     return markdown_table(header, body)
