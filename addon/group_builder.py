@@ -51,15 +51,15 @@ def ensure_interface(tree):
         socket.hide_value = hide_value
 
     def add_menu(setting, parent=None):
+        description = _int_menu_description(setting)
         if menu_type == "NodeSocketMenu":  # items and default come from its Menu Switch
             add(setting.socket, menu_type, setting.description, parent=parent)
-            return
-        # 4.5: an Int socket whose tooltip lists the codes the sidebar dropdown writes.
-        description = _int_menu_description(setting)
-        add(setting.socket, menu_type, description, setting.default_code,
-            setting.min_code, setting.max_code, parent=parent)
+        else:  # 4.5: an Int socket whose tooltip lists the codes the sidebar dropdown writes.
+            add(setting.socket, menu_type, description, setting.default_code,
+                setting.min_code, setting.max_code, parent=parent)
         socket = interface_socket(tree, setting.socket)
-        if socket.socket_type == "NodeSocketInt":  # an older group: its range and codes grow
+        # An Int socket of an older group (or of a 4.5 file in 5.x): its codes grow.
+        if socket.socket_type == "NodeSocketInt":
             if (socket.min_value, socket.max_value) != (setting.min_code, setting.max_code):
                 socket.min_value, socket.max_value = setting.min_code, setting.max_code
             if socket.description != description:
