@@ -45,7 +45,8 @@ ALL = os.environ.get("CELLULAR_PARITY_ALL") == "1"
 SAMPLE_QUERIES = 256
 ALL_QUERIES = int(os.environ.get("CELLULAR_PARITY_QUERIES", "1024"))
 RESULTS = Path(__file__).resolve().parent / "out" / "parity"
-SHADER = REPO / "osl" / "cellular_noise.osl"
+# CELLULAR_PARITY_SHADER=path compares another shader file (e.g. a branch's, before it merges).
+SHADER = Path(os.environ.get("CELLULAR_PARITY_SHADER", REPO / "osl" / "cellular_noise.osl"))
 
 # What the selector emits per tile: (source, output, component) x 3.
 GROUPS = (
@@ -302,7 +303,7 @@ def compare_case(case: truth.Case, values: dict, major: int) -> dict:
     return {"case": case_name(case), "queries": n, "ties": int(exact["ambiguous"].sum()),
             "blender_wrong": int(blender_wrong.sum()), "ours_vs_blender": int(ours_vs_blender.sum()),
             "ours_wrong": int(ours_wrong.sum()), "outputs": per_output,
-            "window": int(exact["window"].max()), "example": example}
+            "window": float(exact["window"].max()), "example": example}
 
 
 def compare_all(cases, rendered) -> list:
@@ -335,6 +336,11 @@ def markdown_table(runs: list) -> str:
 
 def _commit() -> str:
     import subprocess
+    if SHADER != REPO / "osl" / "cellular_noise.osl":
+        folder = str(Path(SHADER).resolve().parent)
+        head = subprocess.run(["git", "-C", folder, "log", "-1", "--format=%h %D", "--", "."],
+                              capture_output=True, text=True).stdout.strip()
+        return f"{SHADER} ({head or 'not in git'})"
     run = subprocess.run(["git", "-C", str(REPO), "log", "-1", "--format=%h", "--", "osl/"],
                          capture_output=True, text=True)
     head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],

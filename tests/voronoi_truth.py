@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 TIE = 1e-5          # distances closer than this (relative, at least absolute) are a tie
-MAX_WINDOW = 12     # largest window radius tried (a query needing more is an error)
+MAX_WINDOW = 24     # farthest reach searched, in cells (a query needing more is an error)
 FEATURES = ("f1", "f2", "smooth_f1", "distance_to_edge", "n_sphere_radius")
 METRICS = ("euclidean", "manhattan", "chebychev", "minkowski")
 
@@ -213,16 +213,28 @@ class Points:
     radius: int
 
 
-def window_points(coord: np.ndarray, randomness: float, version: int, radius: int) -> Points:
+def window_points(coord: np.ndarray, randomness: float, version: int, radius: int,
+                  offsets: np.ndarray | None = None) -> Points:
+    """The points of the cells at ``offsets`` (default: the cube of ``radius``) around
+    each query's cell."""
     coord = np.asarray(coord, dtype=np.float32)
     base_f = np.floor(coord)
     base = base_f.astype(np.int64)
     local = (coord - base_f).astype(np.float64)  # exact in float32
-    offsets = window_offsets(coord.shape[-1], radius)
+    if offsets is None:
+        offsets = window_offsets(coord.shape[-1], radius)
     cells = base[:, None, :] + offsets[None, :, :]
     h = point_hash(cells, version).astype(np.float64)
     rel = offsets[None, :, :] + h * np.float64(np.float32(randomness))
     return Points(base, local, offsets, rel, radius)
+
+
+def lower_bound(offsets: np.ndarray, metric: str, exponent: float) -> np.ndarray:
+    """A lower bound of the distance from any query in cell 0 to any point of the cell at
+    each offset: every point lies inside its cell, so along an axis the gap is at least
+    |offset| - 1."""
+    gap = np.maximum(0, np.abs(offsets) - 1).astype(np.float64)
+    return metric_distance(gap, metric, exponent)
 
 
 def _tie(d):
@@ -239,32 +251,41 @@ class Octave:
     position: np.ndarray    # (n, d) in octave coordinates
     radius: np.ndarray
     ambiguous: np.ndarray   # (n,) bool
-    window: np.ndarray = field(default=None)   # (n,) window radius that proved it
+    window: np.ndarray = field(default=None)   # (n,) reach of the search that proved it
 
 
-def _select(coord, randomness, version, solve, start=2):
-    """Run ``solve(points) -> (values..., needed_radius)`` on growing windows until each
-    query's answer is provably inside the window (needed_radius <= radius)."""
-    n = len(coord)
-    result, done = None, np.zeros(n, bool)
-    radius_used = np.zeros(n, int)
-    radius = start
-    todo = np.arange(n)
-    while len(todo):
-        if radius > MAX_WINDOW:
-            raise RuntimeError(f"{len(todo)} queries need a window beyond {MAX_WINDOW}")
-        pts = window_points(coord[todo], randomness, version, radius)
-        values, needed = solve(pts)
-        ok = needed <= radius
+def _select(coord, randomness, version, solve, metric="euclidean", exponent=1.0):
+    """Run ``solve(points) -> (values, reach)`` until each query's answer is provably
+    exact: ``reach`` is the distance within which a cell's points could still change the
+    answer, so the answer holds once every cell whose lower bound (``lower_bound``) is
+    below it was searched. First the 5^d cube (every cell outside it is at least 2 away),
+    then, for the queries that reach farther, grouped by reach in steps of 1/2, every cell
+    whose lower bound is below their group's reach."""
+    n, d = coord.shape
+    result = None
+    used = np.zeros(n)
+    pending = [(np.arange(n), window_offsets(d, 2), 2.0)]
+    while pending:
+        todo, offsets, bound = pending.pop()
+        pts = window_points(coord[todo], randomness, version, 0, offsets)
+        values, reach = solve(pts)
+        ok = reach <= bound
         if result is None:
             result = [np.zeros((n,) + v.shape[1:], v.dtype) for v in values]
         for r, v in zip(result, values):
             r[todo[ok]] = v[ok]
-        radius_used[todo[ok]] = radius
-        done[todo[ok]] = True
-        todo = todo[~ok]
-        radius += 2 if coord.shape[-1] < 4 else 1
-    return result, radius_used
+        used[todo[ok]] = bound
+        todo, reach = todo[~ok], reach[~ok]
+        if not len(todo):
+            continue
+        if reach.max() > MAX_WINDOW:
+            raise RuntimeError(f"{len(todo)} queries reach beyond {MAX_WINDOW} cells")
+        level = np.maximum(np.ceil(reach * 2.0) / 2.0, bound + 0.5)
+        for value in np.unique(level):
+            cube = window_offsets(d, int(np.ceil(value)) + 1)
+            pending.append((todo[level == value],
+                            cube[lower_bound(cube, metric, exponent) < value], float(value)))
+    return result, used
 
 
 def exact_fn(coord, n_th, metric, exponent, randomness, version) -> Octave:
@@ -284,10 +305,11 @@ def exact_fn(coord, n_th, metric, exponent, randomness, version) -> Octave:
         cell = pts.base + pts.offsets[pick]
         color = color_hash(cell, version).astype(np.float64)
         position = pts.base + pts.rel[np.arange(len(dist)), pick]
-        # every point outside the window is farther than `radius` (ring radius+1)
-        return (chosen, color, position, amb), np.ceil(chosen - 1e-12).astype(int)
+        # a cell can hold a nearer point only if its lower bound is below the chosen one
+        return (chosen, color, position, amb), chosen
 
-    (distance, color, position, amb), used = _select(coord, randomness, version, solve)
+    (distance, color, position, amb), used = _select(coord, randomness, version, solve,
+                                                     metric if d > 1 else "euclidean", exponent)
     return Octave(distance, color, position, np.zeros(len(coord)), amb, used)
 
 
@@ -314,7 +336,7 @@ def exact_distance_to_edge(coord, randomness, version) -> Octave:
         edge[rows, i0] = np.inf
         dte = edge.min(axis=1)
         # a point outside has |p - x| > R, so its bisector is farther than (R - F1) / 2
-        return (dte,), np.ceil(f1 + 2 * dte - 1e-12).astype(int)
+        return (dte,), f1 + 2 * dte
 
     (dte,), used = _select(coord, randomness, version, solve)
     n = len(coord)
@@ -329,7 +351,7 @@ def exact_n_sphere_radius(coord, randomness, version) -> Octave:
         to_c = np.sqrt(((pts.rel - c[:, None, :]) ** 2).sum(-1))
         to_c[rows, i0] = np.inf
         nn = to_c.min(axis=1)
-        return (nn / 2.0, amb), np.ceil(f1 + nn - 1e-12).astype(int)
+        return (nn / 2.0, amb), f1 + nn
 
     (radius, amb), used = _select(coord, randomness, version, solve)
     n = len(coord)
