@@ -53,6 +53,8 @@ def test_older_or_damaged_file_is_rebuilt_keeping_settings_and_look(opened, vari
     assert upgraded["version"] == "1.0.0" and upgraded["text_is_shipped"]
     # 'older' lost its Random output: the upgrade appends it after the outputs it has.
     assert upgraded["outputs"] == ["Distance", "Color", "Position", "W", "Radius", "Random"]
+    assert "Smoothness" in upgraded["inputs"]  # 'older' lacked it
+    assert upgraded["feature_codes"] in (None, [0, 7])  # 4.5 Int: widened to N-Sphere Radius
     assert upgraded["settings"]["feature"] == "F2" and upgraded["settings"]["distance"] == "MANHATTAN"
     assert upgraded["scale"] == 7.0 and upgraded["color_linked"]
     assert upgraded["problems"] == []

@@ -41,6 +41,10 @@ def _older(group):
     text = recognise.script_node(group).script
     text.from_string(text.as_string() + "\n// written by Cellular Noise 0.9\n")
     group.interface.remove(recognise.interface_socket(group, "Random", "OUTPUT"))
+    group.interface.remove(recognise.interface_socket(group, "Smoothness"))  # before Smooth F1
+    feature = recognise.interface_socket(group, "Feature")
+    if feature.socket_type == "NodeSocketInt":  # 4.5: codes 0..4 (F1..F2-F1) only
+        feature.max_value = 4
 
 
 def _newer(group):
@@ -73,10 +77,18 @@ def _state(group, node) -> dict:
             "text_is_shipped": script.script is not None
             and script.script.as_string().strip() == shader_source.shader_text().strip(),
             "outputs": [s.name for s in node.outputs],
+            "inputs": [s.name for s in node.inputs],
+            "feature_codes": _codes(group, "Feature"),
             "settings": addon.get_settings(node),
             "scale": node.inputs["Scale"].default_value,
             "color_linked": node.outputs["Color"].is_linked,
             "problems": messages(diagnostics.node_problems(node))}
+
+
+def _codes(group, name):
+    """(min, max) of an Int menu socket (4.5), None for a Menu socket."""
+    socket = recognise.interface_socket(group, name)
+    return [socket.min_value, socket.max_value] if socket.socket_type == "NodeSocketInt" else None
 
 
 def open_with_addon(folder: str, name: str) -> dict:
