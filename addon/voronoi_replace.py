@@ -70,7 +70,7 @@ def replace_voronoi(node, changes: list | None = None):
             tree.nodes.remove(error.node)
         raise
     try:
-        _carry_over(node, new, tree, settings, notes)
+        _carry_over(node, new, tree, notes)
     except Exception:
         tree.nodes.remove(new)
         raise
@@ -92,7 +92,7 @@ def replace_voronoi(node, changes: list | None = None):
 OCTAVE_INPUTS = ("Roughness", "Lacunarity")
 
 
-def _carry_over(old, new, tree, settings, notes):
+def _carry_over(old, new, tree, notes):
     from .node_settings import get_settings
     used = get_settings(new)
     detail = find_socket(old.inputs, "Detail")
@@ -120,7 +120,8 @@ def _carry_over(old, new, tree, settings, notes):
         # Read every link first: linking into an input that holds one frees the old link.
         for to_socket, muted in [(link.to_socket, link.is_muted) for link in source.links]:
             _link(tree, target, to_socket, muted)
-    new.label = old.label
+    if old.label:  # else ours keeps its label, "Cellular Noise"
+        new.label = old.label
     new.parent = old.parent
     new.location = old.location
     new.width = old.width

@@ -78,6 +78,7 @@ def test_default_voronoi_renders_as_before(facts):
     Blender 4 hashes in the shader (issue 11)."""
     r = facts["default_voronoi"]
     assert r["changes"] == []
+    assert (r["name"], r["label"]) == ("Voronoi Texture", "Cellular Noise")  # unlabelled: ours
     _same_pixels(r)
 
 

@@ -264,6 +264,8 @@ def default_voronoi() -> dict:
     changes = []
     addon.replace_voronoi(voronoi, changes)
     after = render_pixels(scene, "default_cellular")
+    [node] = [n for n in tree.nodes if n.bl_idname == "ShaderNodeGroup"]
     return {"changes": changes, "max_difference": float(np.abs(before - after).max()),
+            "label": node.label, "name": node.name,
             "differing": int((np.abs(before - after) > 1e-4).any(axis=2).sum()),
             "count": int(before.shape[0] * before.shape[1]), "std_before": float(before.std())}
