@@ -12,7 +12,7 @@ pytestmark = pytest.mark.bpy45
 HASH = "BLENDER_5" if bpy_version() >= (5, 0) else "BLENDER_4"
 SIDE = "tests.bpy_side.replace_voronoi"
 FUNCTIONS = ("convert_with_operator", "poll_and_menus", "undo_restores_voronoi", "texture_mapping",
-             "clamped_values", "default_voronoi")
+             "clamped_values", "default_voronoi", "operator_on_a_group")
 
 
 @pytest.fixture(scope="module")
@@ -127,3 +127,12 @@ def test_values_used_differently_are_reported(facts):
         "'Voronoi Texture': Exponent 0.25 is used as 0.5 by Cellular Noise (Voronoi uses 0.25)",
         "'Voronoi Texture.001': Lacunarity is linked: Cellular Noise clamps its values to 0..1000, "
         "Voronoi does not"]
+
+
+def test_operator_converts_what_it_can_and_says_what_it_refused(facts):
+    r = facts["operator_on_a_group"]
+    assert r["result"] == ["FINISHED"]
+    assert r["kinds"] == ["ShaderNodeGroup", "ShaderNodeGroup", "ShaderNodeTexVoronoi", "ShaderNodeTexVoronoi"]
+    errors = [text for kind, text in r["reports"] if kind == "ERROR"]
+    assert len(errors) == 1 and "Voronoi Texture.002" in errors[0] and "Normal" in errors[0]
+    assert ["INFO", "Converted 2 Voronoi Texture nodes to Cellular Noise"] in r["reports"]

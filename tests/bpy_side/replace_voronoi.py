@@ -269,3 +269,24 @@ def default_voronoi() -> dict:
             "label": node.label, "name": node.name,
             "differing": int((np.abs(before - after) > 1e-4).any(axis=2).sum()),
             "count": int(before.shape[0] * before.shape[1]), "std_before": float(before.std())}
+
+
+def operator_on_a_group() -> dict:
+    """The operator inside a shader node group: two selected Voronoi nodes, one refused
+    (Normal texture mapping), one not selected."""
+    from addon import ui
+    register_addon()
+    scene, _plane = setup_scene()
+    group = bpy.data.node_groups.new("Textures", "ShaderNodeTree")
+    nodes = [group.nodes.new("ShaderNodeTexVoronoi") for _ in range(4)]
+    nodes[2].texture_mapping.vector_type = "NORMAL"
+    nodes[2].texture_mapping.rotation = (0.0, 0.0, 1.0)
+    for node in group.nodes:
+        node.select = True
+    nodes[3].select = False
+    reports = []
+    result = ui.CELLULAR_NOISE_OT_replace_voronoi.execute(
+        SimpleNamespace(report=lambda kind, message: reports.append([sorted(kind)[0], message])),
+        _editor_context(scene, group))
+    return {"result": sorted(result), "reports": reports,
+            "kinds": sorted(n.bl_idname for n in group.nodes)}
