@@ -41,6 +41,7 @@ from probe.encoding import block_origin, tile_query_index  # noqa: E402
 from renders.bpy_process import REPO, bpy_version, run_bpy_function  # noqa: E402
 
 TOL = 1e-4
+FOLD_TOL = 1e-3   # Blender's float32 Smooth F1 fold vs its float64 replay (see below)
 ALL = os.environ.get("CELLULAR_PARITY_ALL") == "1"
 SAMPLE_QUERIES = 256
 ALL_QUERIES = int(os.environ.get("CELLULAR_PARITY_QUERIES", "1024"))
@@ -425,15 +426,19 @@ def _rows_where(cases, rows, predicate):
 @pytest.mark.bpy45
 @pytest.mark.slow
 def test_checker_reproduces_blender_where_blender_searches_enough(parity):
-    """Where Blender's own search is exact (Euclidean F1 in 2D-4D, F1 in 1D) or where the
-    truth is Blender's own fold (Smooth F1), the checker must agree with Blender on every
-    query and output: this proves the checker's point and colour hashes per version and
-    dimension, and the harness's read-back."""
+    """Where Blender's own search is exact (Euclidean F1 in 2D-4D, F1 in 1D) the checker
+    must agree with Blender within TOL on every query and output; where the truth is
+    Blender's own fold (Smooth F1) within FOLD_TOL: Blender folds in float32, and over
+    its 5^d steps with Minkowski 0.5 its rounding reaches about 1e-4 (counted as Blender
+    wrong in the table when above TOL). A wrong hash or point placement errs by ~0.1-1.
+    This proves the checker's point and colour hashes per version and dimension, and the
+    harness's read-back."""
     cases, _, rows = parity
-    checked = _rows_where(cases, rows, lambda c: (c.feature == "f1" and c.metric == "euclidean")
-                          or c.feature == "smooth_f1")
-    assert len(checked) >= 4
-    bad = [r for _, r in checked if r["blender_wrong"]]
+    exact = _rows_where(cases, rows, lambda c: c.feature == "f1" and c.metric == "euclidean")
+    fold = _rows_where(cases, rows, lambda c: c.feature == "smooth_f1")
+    assert len(exact) >= 4 and len(fold) >= 4
+    bad = [r for _, r in exact if r["blender_wrong"]]
+    bad += [r for _, r in fold if any(o["worst_blender"] > FOLD_TOL for o in r["outputs"].values())]
     assert not bad, "\n".join(f"{r['case']}: {r['blender_wrong']} wrong {r['outputs']}" for r in bad)
 
 
