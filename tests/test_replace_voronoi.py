@@ -123,6 +123,8 @@ def test_values_used_differently_are_reported(facts):
     r = facts["clamped_values"]
     assert r["hash"] == HASH
     assert r["vector_linked"] is False  # Generated coordinates in both (tests/test_addon_node.py)
+    assert r["one_d"]["dimensions"] == "1D" and r["one_d"]["feature"] == "DISTANCE_TO_EDGE"
+    assert r["nodes"] == 6  # Emission, Output, Value, the 3 converted: no Mapping for 1D
     assert r["changes"] == [
         "'Voronoi Texture': Exponent 0.25 is used as 0.5 by Cellular Noise (Voronoi uses 0.25)",
         "'Voronoi Texture.001': Lacunarity is linked: Cellular Noise clamps its values to 0..1000, "

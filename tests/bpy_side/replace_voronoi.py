@@ -240,12 +240,17 @@ def clamped_values() -> dict:
     octaves = tree.nodes.new("ShaderNodeTexVoronoi")
     for name in ("Detail", "Lacunarity", "Roughness"):  # Roughness: clamped alike
         tree.links.new(value.outputs[0], _socket(octaves.inputs, name))
+    one = tree.nodes.new("ShaderNodeTexVoronoi")  # 1D: the Vector and its mapping unused
+    one.voronoi_dimensions, one.feature = "1D", "DISTANCE_TO_EDGE"
+    one.texture_mapping.translation = (1.0, 2.0, 3.0)
     changes = []
     node = addon.replace_voronoi(voronoi, changes)
     addon.replace_voronoi(octaves, changes)
+    one_node = addon.replace_voronoi(one, changes)
     return {"changes": changes, "hash": addon.get_settings(node)["hash"],
             # unlinked stays unlinked: both nodes then take Generated coordinates
             "vector_linked": _socket(node.inputs, "Vector").is_linked,
+            "one_d": addon.get_settings(one_node), "nodes": len(tree.nodes),
             "version": list(bpy.app.version[:2])}
 
 
