@@ -312,9 +312,33 @@ def compare_all(cases, rendered) -> list:
             for case, values in zip(cases, rendered["cases"])]
 
 
+def summary_table(runs: list) -> str:
+    """Per dimension x feature, summed over metrics, Detail, Randomness and Normalize:
+    Blender wrong / ours differ from Blender where it is right / ours wrong, per version."""
+    head = "| dimension, feature | " + " | ".join(
+        f"Blender {run['blender']}: Blender wrong | ours ≠ Blender (right) | ours wrong"
+        for run in runs) + " |"
+    lines = [head, "| --- |" + " ---: | ---: | ---: |" * len(runs)]
+    keys = []
+    for row in runs[0]["rows"]:
+        key = " ".join(row["case"].split()[:2])
+        if key not in keys:
+            keys.append(key)
+    for key in keys:
+        cells = []
+        for run in runs:
+            rows = [r for r in run["rows"] if " ".join(r["case"].split()[:2]) == key]
+            total = sum(r["queries"] for r in rows)
+            cells.append(f"{sum(r['blender_wrong'] for r in rows)} of {total} | "
+                         f"{sum(r['ours_vs_blender'] for r in rows)} | "
+                         f"{sum(r['ours_wrong'] for r in rows)}")
+        lines.append(f"| {key} ({len(rows)} cases) | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def markdown_table(runs: list) -> str:
     """runs: [{"blender": "5.3", "commit": ..., "rows": [compare_case results]}]."""
-    lines = []
+    lines = [summary_table(runs)]
     for run in runs:
         rows = run["rows"]
         lines += [f"**Blender {run['blender']}** (our hash {run['hash']}; {rows[0]['queries']} "
