@@ -4,7 +4,7 @@ Independent of the traversal tables, orders, thresholds and ring search; it shar
 the grid's definition (splits, feature points, box values in ``kernels``) with the
 reference. For each query:
 1. an upper bound U on F_n: the n-th smallest value of n actual points, one leaf in
-   each level-0 cell of the 3^d block around q;
+   each level-0 cell of the 3^d block around q (in 1D the 5 cells around q);
 2. every level-0 cell whose box value is <= U (the box of any nearer point is nearer
    still), enumerated over the block of Chebyshev radius floor(distance(U)) + 2 axis by
    axis, a block of cells dropped once its gaps on the axes chosen so far exceed U;
@@ -27,14 +27,21 @@ from .reference import (BLENDER_EDGE_SEPARATION, BLENDER_HASHES, CHEBYSHEV,
                         n_searched)
 
 
+# A box's value and the value of a point on its boundary (Blender's placement puts points
+# on cell corners at Randomness 0) are summed in other orders: the box may come out an ulp
+# above the point. The brute force keeps boxes up to this factor above its bound.
+SLACK = 1.0 + 1e-12
+
+
 @njit(cache=True)
 def _upper_bound(P, q, c0):
     """The n-th smallest point value over one leaf (child 0 down) per cell of the 3^d block."""
-    values = np.empty(3 ** P.d)
+    side = 5 if P.d == 1 else 3  # 1D: 3 cells hold fewer than n = 4 points
+    values = np.empty(side ** P.d)
     x = np.zeros(MAX_D, np.int64)
-    for b in range(3 ** P.d):
+    for b in range(side ** P.d):
         for k in range(P.d):
-            x[k] = c0[k] + (b // 3 ** k) % 3 - 1
+            x[k] = c0[k] + (b // side ** k) % side - side // 2
         level = 0
         while splits(P, x, level):
             x[:P.d] *= 2
@@ -60,7 +67,7 @@ def _level0_cells(P, q, c0, radius, bound):
             continue
         gap = kernels.axis_gap(q[k], float(x[k]), 1.0)
         gaps[k] = kernels.combine(P, gaps[k + 1], kernels.term(P, gap))
-        if gaps[k] > bound:
+        if gaps[k] > bound * SLACK:
             continue
         if k > 0:
             k -= 1
@@ -105,7 +112,7 @@ def _one(P, q, best, best_cells, best_levels):
         x[:d] = stack[top]
         level = stack_levels[top]
         box = box_value(P, q, x, level)
-        if box > nearest[P.n - 1]:
+        if box > nearest[P.n - 1] * SLACK:
             continue
         if splits(P, x, level):  # push the children, the nearest last (popped first)
             while top + (1 << d) > len(stack):
@@ -194,7 +201,7 @@ def _leaves_within(P, q, bound):
         top -= 1
         x[:d] = stack[top]
         level = stack_levels[top]
-        if box_value(P, q, x, level) > bound:
+        if box_value(P, q, x, level) > bound * SLACK:
             continue
         if splits(P, x, level):
             while top + (1 << d) > len(stack):

@@ -52,9 +52,9 @@ BLENDER_HASHES = tuple(c.code for c in vocab.HASH.choices if c.identifier.starts
 # Blender's Distance to Edge ignores a point this close to the nearest (squared, cells).
 BLENDER_EDGE_SEPARATION = 1e-4
 ADAPTIVE = vocab.GRID.code("ADAPTIVE")
-SUPPORTED_DIMENSIONS = tuple(DIMENSIONS)
-SUPPORTED_HASHES = tuple(sorted({vocab.HASH.code(name) for name, _ in hashes.HASHES
-                                 if any(c.identifier == name for c in vocab.HASH.choices)}))
+# What the reference implements (tests filter their cases by these while a branch lacks one)
+SUPPORTED_DIMENSIONS = tuple(c.code for c in vocab.DIMENSIONS.choices if c.code in DIMENSIONS)
+SUPPORTED_HASHES = tuple(c.code for c in vocab.HASH.choices)
 WORLEY = vocab.TRAVERSAL.code("WORLEY")
 
 # The search context (ctx, int64) and accumulators (acc, float64) of one query, indices:
@@ -87,6 +87,8 @@ def sanitize(s) -> "Settings":
              for name in vocab.shader_defaults()}
     if clean["grid"] != ADAPTIVE:
         clean["max_depth"] = 0
+    if clean["dimensions"] == 1 and clean["feature"] not in EUCLIDEAN_ONLY:
+        clean["metric"] = MANHATTAN  # one axis: every metric is |dx| (Manhattan's value is exact)
     if clean["feature"] in EUCLIDEAN_ONLY:
         clean["metric"] = EUCLIDEAN
     return replace(s, **clean)
@@ -104,6 +106,11 @@ def n_searched(feature: int) -> int:
 def query_points(vectors, w, s: Settings) -> np.ndarray:
     """Query points in cell units, as float32 like the shader: (N, d) float64 array."""
     v = np.asarray(vectors, dtype=np.float32).reshape(-1, 3)
+    if s.dimensions == 1:  # W alone, as Blender's 1D
+        comps = [np.broadcast_to(np.asarray(w, dtype=np.float32).reshape(-1), (len(v),))]
+        q = np.stack(comps, axis=1) * np.float32(s.scale)
+        q = np.where(np.isfinite(q), q, np.float32(0.0))
+        return np.clip(q, -COORD_LIMIT, COORD_LIMIT).astype(np.float64)
     comps = [v[:, 0], v[:, 1]]
     if s.dimensions >= 3:
         comps.append(v[:, 2])
@@ -181,7 +188,7 @@ def _in_neighborhood(P, cell, ctx):
         o = abs(cell[k] - ctx[QUERY_LEAF + k])
         far = max(far, o)
         corner = corner and o == 2
-    return far <= 2 and not corner
+    return far <= 2 and not (corner and P.d > 1)
 
 
 @njit(cache=True)
@@ -375,8 +382,8 @@ def _search_one(P, q, worley, exact, T, B, S):
             _visit_neighbor(P, q, x, level, depth_orders[nid], frame, B, path,
                             next_child, ancestor)
 
-    # 3. exactness: level-0 cells ring by ring
-    outside = min(1.5 - a[d - 1], 2.5 - a[0]) * size
+    # 3. exactness: level-0 cells ring by ring (1D: the neighborhood is all of -2..2)
+    outside = (2.5 - a[0] if d == 1 else min(1.5 - a[d - 1], 2.5 - a[0])) * size
     if not exact or best[P.n - 1] <= from_chebyshev(P, outside):
         return
     ctx[PHASE] = 1
@@ -422,7 +429,7 @@ def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child,
             k -= 1
             o[k] = -r - 1
             continue
-        corner = True
+        corner = d > 1  # 1D has no corners left out of the neighborhood
         for i in range(d):
             corner = corner and abs(o[i]) == 2
         if not (inner_visited and r <= 2 and not corner):
@@ -604,6 +611,9 @@ def octave(q: np.ndarray, s: Settings, *, exact: bool = True, margins: bool = Fa
         out = octave(q, s, exact=exact)
         out["tie_margin"] = tie_margin(q, s)
         return out
+    if (s.feature == SMOOTH_F1 and kernels.is_blender(s.hash) and s.grid != ADAPTIVE
+            and s.smoothness > 0.0):
+        return blender_smooth_f1(q, s)
     if s.feature in TWO_PASS_FEATURES:
         return two_pass(q, s, exact=exact)
     found = search(q, s, exact=exact)
@@ -633,7 +643,7 @@ def max_distance(s: Settings) -> float:
     return base * factor
 
 
-def _mix(a, b, t):
+def _lerp(a, b, t):  # OSL's mix, on arrays
     return a * (1.0 - t) + b * t
 
 
@@ -683,19 +693,19 @@ def fractal(q: np.ndarray, s: Settings, *, exact: bool = True, margins: bool = F
             if t == 0.0:
                 continue
         if edge:
-            lerp_amplitude = _mix(max_amplitude, _safe_divide(max_dist, float(octave_scale)),
+            lerp_amplitude = _lerp(max_amplitude, _safe_divide(max_dist, float(octave_scale)),
                                   amplitude)
-            max_amplitude = _mix(max_amplitude, lerp_amplitude, t)
-            lerp = _mix(distance, np.minimum(distance, _safe_divide(o["distance"], float(octave_scale))),
+            max_amplitude = _lerp(max_amplitude, lerp_amplitude, t)
+            lerp = _lerp(distance, np.minimum(distance, _safe_divide(o["distance"], float(octave_scale))),
                         amplitude)
-            distance = _mix(distance, np.minimum(distance, lerp), t) if t != 1.0 else lerp
+            distance = _lerp(distance, np.minimum(distance, lerp), t) if t != 1.0 else lerp
         else:
-            max_amplitude = _mix(max_amplitude, max_amplitude + amplitude, t)
-            distance = _mix(distance, distance + o["distance"] * amplitude, t)
-        color_amplitude = _mix(color_amplitude, color_amplitude + amplitude, t)
-        color = _mix(color, color + o["color"] * amplitude, t)
-        random = _mix(random, random + o["random"] * amplitude, t)
-        point = _mix(point, _mix(point, position, amplitude), t)
+            max_amplitude = _lerp(max_amplitude, max_amplitude + amplitude, t)
+            distance = _lerp(distance, distance + o["distance"] * amplitude, t)
+        color_amplitude = _lerp(color_amplitude, color_amplitude + amplitude, t)
+        color = _lerp(color, color + o["color"] * amplitude, t)
+        random = _lerp(random, random + o["random"] * amplitude, t)
+        point = _lerp(point, _lerp(point, position, amplitude), t)
         if i <= detail:
             octave_scale = f32(octave_scale * f32(lacunarity))
             amplitude *= roughness
@@ -724,6 +734,9 @@ def outputs(found: Search, s: Settings) -> dict:
     point = points * found.params.inv_scale
     d = s.dimensions
     position = np.zeros((len(cells), 3))
+    if d == 1:  # Blender's 1D: the point is on W, Position (0, 0, 0)
+        return {"distance": distance, "color": color, "position": position,
+                "w": point[:, 0].copy(), "random": rand}
     position[:, : min(d, 3)] = point[:, : min(d, 3)]
     w = point[:, 3] if d == 4 else np.zeros(len(cells))
     return {"distance": distance, "color": color, "position": position, "w": w,
@@ -745,10 +758,13 @@ def evaluate(vectors, w, settings: Settings, *, exact: bool = True,
     d = s.dimensions
     point = _safe_divide(f["point"], float(np.float32(s.scale)))
     position = np.zeros((len(q), 3))
-    position[:, : min(d, 3)] = point[:, : min(d, 3)]
+    if d == 1:  # Blender's 1D: the point is on W, Position (0, 0, 0)
+        w_out = point[:, 0].copy()
+    else:
+        position[:, : min(d, 3)] = point[:, : min(d, 3)]
+        w_out = point[:, 3] if d == 4 else np.zeros(len(q))
     out = {"distance": f["distance"], "color": f["color"], "position": position,
-           "w": point[:, 3] if d == 4 else np.zeros(len(q)), "random": f["random"],
-           "radius": f["radius"]}
+           "w": w_out, "random": f["random"], "radius": f["radius"]}
     if margins:
         out["tie_margin"] = f["tie_margin"]
     if s.hash in BLENDER_HASHES and s.feature in (DISTANCE_TO_EDGE, N_SPHERE_RADIUS):
@@ -761,3 +777,108 @@ def evaluate(vectors, w, settings: Settings, *, exact: bool = True,
     if s.feature == N_SPHERE_RADIUS:
         out["distance"] = np.zeros(len(q))
     return out
+
+
+# ------------------------------------------------- Blender's Smooth F1, replayed --------
+
+@njit(cache=True)
+def _blender_distance(P, delta):
+    """Blender's voronoi_distance of a difference (its metric, not a metric value)."""
+    d = P.d
+    if d == 1:
+        return abs(delta[0])
+    acc = 0.0
+    for k in range(d):
+        if P.metric == CHEBYSHEV:
+            acc = max(acc, abs(delta[k]))
+        elif P.metric == MANHATTAN:
+            acc += abs(delta[k])
+        elif P.metric == MINKOWSKI:
+            acc += abs(delta[k]) ** P.p
+        else:
+            acc += delta[k] * delta[k]
+    if P.metric == EUCLIDEAN:
+        return np.sqrt(acc)
+    if P.metric == MINKOWSKI:
+        return acc ** (1.0 / P.p)
+    return acc
+
+
+@njit(cache=True)
+def _mix(a, b, h):  # OSL's mix
+    return a * (1.0 - h) + b * h
+
+
+@njit(cache=True)
+def _smoothstep(edge0, edge1, x):
+    if x < edge0:
+        return 0.0
+    if x >= edge1:
+        return 1.0
+    t = (x - edge0) / (edge1 - edge0)
+    return (3.0 - 2.0 * t) * t * t
+
+
+@njit(cache=True, nogil=True)
+def _blender_smooth_all(P, qs, smoothness, distance, color, position, random):
+    """Blender's voronoi_smooth_f1 (node_voronoi.h, 5.3 and 4.5 alike): the 5^d window in
+    its loop order (axis 0 fastest), smoothDistance from 0 with h = 1 first, then
+    h = smoothstep(0, 1, 1/2 + (smoothDistance - distance) / (2 smoothness)), the
+    correction smoothness h (1 - h), divided by 1 + 3 smoothness for the Color and the
+    position. Random mixes like the Color."""
+    d = P.d
+    x = np.zeros(MAX_D, np.int64)
+    cell = np.zeros(MAX_D, np.int64)
+    local = np.zeros(MAX_D)
+    delta = np.zeros(MAX_D)
+    point = np.zeros(MAX_D)
+    for i in range(qs.shape[0]):
+        for k in range(d):
+            cell[k] = np.int64(np.floor(qs[i, k]))
+            local[k] = qs[i, k] - cell[k]
+        smooth_distance = 0.0
+        smooth_color = np.zeros(3)
+        smooth_position = np.zeros(MAX_D)
+        smooth_random = 0.0
+        h = -1.0
+        for b in range(5 ** d):
+            for k in range(d):
+                x[k] = cell[k] + (b // 5 ** k) % 5 - 2
+            f = kernels.cell_fractions(P, x, 0, kernels.SALT_POINT)
+            for k in range(d):
+                point[k] = (x[k] - cell[k]) + kernels.place(P, f[k])
+                delta[k] = point[k] - local[k]
+            dist = _blender_distance(P, delta)
+            if h == -1.0:
+                h = 1.0
+            else:
+                h = _smoothstep(0.0, 1.0, 0.5 + 0.5 * (smooth_distance - dist) / smoothness)
+            correction = smoothness * h * (1.0 - h)
+            smooth_distance = _mix(smooth_distance, dist, h) - correction
+            correction /= 1.0 + 3.0 * smoothness
+            c = kernels.cell_fractions(P, x, 0, kernels.SALT_COLOR)
+            for j in range(3):
+                smooth_color[j] = _mix(smooth_color[j], c[j], h) - correction
+            for k in range(d):
+                smooth_position[k] = _mix(smooth_position[k], point[k], h) - correction
+            r = kernels.cell_fractions(P, x, 0, kernels.SALT_RANDOM)[0]
+            smooth_random = _mix(smooth_random, r, h) - correction
+        distance[i] = smooth_distance
+        color[i, :] = smooth_color
+        for k in range(d):
+            position[i, k] = cell[k] + smooth_position[k]  # cells, as an octave's point
+        random[i] = smooth_random
+
+
+def blender_smooth_f1(q: np.ndarray, s: Settings) -> dict:
+    """Smooth F1 under a Blender hash on the uniform grid: Blender's own fold (its
+    smoothness is Smoothness / 2, as node_voronoi_texture.osl clamps it to 0..0.5)."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    m, d = q.shape
+    P = kernels.params(s, 1)
+    distance, color = np.empty(m), np.empty((m, 3))
+    position, random = np.zeros((m, 4)), np.empty(m)
+    kernels.in_threads(_blender_smooth_all, P, q, float(s.smoothness) / 2.0,
+                       outputs=(distance, color, position, random))
+    return {"distance": distance, "color": color, "point": position[:, :d].copy(),
+            "random": random, "radius": np.zeros(m), "visits": np.zeros(m, np.int64)}

@@ -1,8 +1,9 @@
 """The agreement with the reference notices a shader that is wrong in one small place.
 
-Each mutant changes one thing in the generated shader (the first occurrence of a string,
-which is in the 2D code the probe renders); the 2D agreement on a few hundred queries must
-then fail. A mutant whose string is gone fails loudly, so the list follows the emitter.
+Each mutant changes one thing in the generated shader (the first occurrence of a string
+after a marker: the 2D code the probe renders, or PCG3D, the hash 2D uses); the 2D
+agreement on a few hundred queries must then fail. A mutant whose string is gone fails
+loudly, so the list follows the emitter.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from cycles_probe import SHADER_PATH, compare_all, probe
 from test_osl_agrees_with_reference import random_queries
 
 MUTANTS = {
-    "hash constant": ("1013904223", "1013904225"),
+    "hash constant": ("1013904223", "1013904225", "void pcg3d("),
     # the canonical region's row of the per-region order (2D reads region_order_2d)
     "order table entry": ("int region_order_2d(int i)\n{\n    int table[160] = {\n"
                           "        4194323, 4202522, 65563, 4206602, 61451,",
@@ -37,6 +38,7 @@ MUTANTS = {
     "n-sphere point": ("radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0)",
                        "radius = sqrt(is_p1 ? nearest.value_0 : nearest.value_1)"),
 }
+SECTION_2D = "// ---- 2D tables"  # where the 2D code starts (1D's comes first)
 # 2D, every feature and grid, octaves, and a finely split adaptive grid for Smooth F1
 COMBINATIONS = ([{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(8) for g in (0, 1)]
                 + [{"Dimensions": 2, "Feature": f, "Detail": 2.5} for f in (0, 6)]
@@ -54,11 +56,13 @@ def test_the_unmutated_shader_agrees():
 @pytest.mark.slow
 @pytest.mark.parametrize("mutant", list(MUTANTS))
 def test_a_corrupted_shader_is_detected(tmp_path, mutant):
-    old, new = MUTANTS[mutant]
+    old, new, after = (*MUTANTS[mutant], SECTION_2D)[:3]
     source = SHADER_PATH.read_text()
-    assert old in source, f"mutation {mutant!r}: {old!r} is no longer in the shader"
+    start = source.find(after)
+    assert start >= 0 and old in source[start:], (
+        f"mutation {mutant!r}: {old!r} is no longer in the shader after {after!r}")
     corrupted = tmp_path / "corrupted.osl"
-    corrupted.write_text(source.replace(old, new, 1))
+    corrupted.write_text(source[:start] + source[start:].replace(old, new, 1))
     result = probe(COMBINATIONS, random_queries(400, seed=5), shader_path=corrupted)
     failing = sum(int(c.failing.sum()) for c in compare_all(result))
     assert failing > 0, f"the agreement test does not notice the {mutant} mutation"

@@ -69,7 +69,8 @@ def batch_settings(case, batches: int, seed: int) -> list:
             density_offset=float(rng.uniform(0.3, 1.0)) if b % 2 else 1.0,
             randomness=float(randomness), scale=float(scale[b]),
             smoothness=(0.0, 1.0, float(rng.random()))[b % 3],
-            hash=HASH_CODES[b % len(HASH_CODES)], seed=int(rng.integers(-1000, 1000)))))
+            # rotated by the case: 4 batches still reach all 5 hashes over the cases
+            hash=HASH_CODES[(b + seed) % len(HASH_CODES)], seed=int(rng.integers(-1000, 1000)))))
     return out
 
 
@@ -96,8 +97,15 @@ def hard_queries(rng, count: int, d: int, depth: int) -> np.ndarray:
     return q.astype(np.float32).astype(np.float64)
 
 
+# Blender's placement (Randomness x hash) at Randomness 0 puts points on cell corners,
+# where a point and a box test compute the same distance with different float64 rounding:
+# a point of a box pruned at equality may be one ulp nearer than the one kept, a tie.
+TIE_ULPS = 1e-13
+
+
 def wrong_queries(found, truth) -> np.ndarray:
-    return np.nonzero((found.best != truth).any(axis=1))[0]
+    same = np.abs(found.best - truth) <= TIE_ULPS * np.maximum(np.abs(truth), 1e-300)
+    return np.nonzero(~(same | (found.best == truth)).all(axis=1))[0]
 
 
 # Smooth F1, Distance to Edge and N-Sphere Radius sum or compare in another order than

@@ -64,8 +64,12 @@ def tie_queries(values: dict, ref: dict, settings: dict) -> np.ndarray:
     s = sanitize(reference_settings(settings))
     q = query_points(values["Vector"], values["W"], s)
     scale = np.float64(s.scale)
-    point = np.concatenate([values["Position"], values["OutW"][:, None]], axis=1)[:, :s.dimensions]
-    ref_point = np.concatenate([ref["Position"], ref["OutW"][:, None]], axis=1)[:, :s.dimensions]
+    def coordinates(outputs):  # the point's coordinates: 1D's is on W alone
+        if s.dimensions == 1:
+            return np.asarray(outputs["OutW"], dtype=np.float64)[:, None]
+        both = np.concatenate([outputs["Position"], outputs["OutW"][:, None]], axis=1)
+        return both[:, :s.dimensions]
+    point, ref_point = coordinates(values), coordinates(ref)
     mine = metric_distance(point * scale - q, s)
     theirs = metric_distance(ref_point * scale - q, s)
     with np.errstate(invalid="ignore"):
@@ -115,6 +119,11 @@ def compare(values: dict, settings: dict, ref: dict | None = None) -> Comparison
         tolerance = base * 4.0 / (s.smoothness / 2.0)
     exact = {name: differs(values[name], ref[name], tolerance, True)
              for name in EXACT_OUTPUTS}
+    from generator.reference import BLENDER_HASHES, DISTANCE_TO_EDGE, N_SPHERE_RADIUS
+    if s.hash in BLENDER_HASHES and s.feature in (DISTANCE_TO_EDGE, N_SPHERE_RADIUS):
+        # Blender leaves Position at its default, the shading point P: not the reference's
+        # to know (it returns the Vector), so it is not compared
+        exact["Position"] = np.zeros(len(exact["Position"]), bool)
     # A tie: another cell (other Color or Random) whose point is as close. A moved point
     # of the same cell is never a tie. Smooth F1 weighs both points of a tie alike.
     other_cell = exact["Color"] | exact["Random"]
