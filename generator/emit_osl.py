@@ -36,6 +36,9 @@ STACK_BITS = 5          # the descent's next-child index per level (0 .. 2^d) in
 # Dimensions whose shader holds the optimal order of every region (2D 8 x 20, 3D 72 x 116
 # entries): no symmetry decode per visit. 4D (384 x 608) maps the canonical row instead.
 REGION_TABLE_DIMENSIONS = (1, 2, 3)
+# Order of the per-dimension code in the file: 2D first (the first occurrence of a line is
+# 2D's, which tests/test_osl_mutants_are_detected.py mutates), 1D last.
+EMIT_ORDER = tuple(sorted(DIMENSIONS, key=lambda d: (d == 1, d)))
 
 
 def _axes(d: int, line, sep: str = "\n") -> str:
@@ -79,6 +82,14 @@ def _table(kind: str, name: str, values, per_line: int = 12) -> str:
             f"    return table[i];\n}}\n")
 
 
+def _local_table(name: str, values, per_line: int = 16) -> str:
+    """A local int array initialised from constants (folded by OSL's optimizer)."""
+    text = [str(int(v)) for v in values]
+    rows = [", ".join(text[i:i + per_line]) for i in range(0, len(text), per_line)]
+    body = ",\n        ".join(rows)
+    return f"    int {name}[{len(text)}] = {{\n        {body}\n    }};"
+
+
 def _pack_offset(offset) -> int:
     packed = 0
     for k, o in enumerate(offset):
@@ -107,6 +118,8 @@ def _hash_function(hdef: hashes.HashDef) -> str:
     locals_ = sorted({stmt.split()[0] for stmt in hdef.statements()}
                      - set(hdef.inputs) - set(hdef.outputs))
     body = [f"    int {v} = {v}_in;" for v in hdef.inputs]
+    if any("perm(" in stmt for stmt in hdef.statements()):
+        body.append(_local_table("permutation_table", hashes.PERMUTATION_TABLE))
     if locals_:
         body.append(f"    int {', '.join(locals_)};")
     body += [f"    {stmt};" for stmt in hdef.statements()]
@@ -226,30 +239,24 @@ void blender_fractions_{d}d(int hash, {_params(d, "int", "cell_")}, int level, i
 }}
 
 // The hash of cell (cell, level) as 4 floats in [0, 1]: the fractions of its feature point
-// (SALT_POINT; placed by jitter) or its Color (SALT_COLOR). Our hashes: ints in
-// [0, 2^24) times UNIT; Blender's: blender_fractions.
+// (SALT_POINT; placed by jitter), its Color (SALT_COLOR) or Random (the first of
+// SALT_RANDOM). Our hashes: ints in [0, 2^24) times UNIT; Blender's: blender_fractions
+// for the point and the Color, PCG for Random.
 void cell_fractions_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed, int salt,
                         {fractions})
 {{
-    if (hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4) {{
+    int blender = hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4;
+    if (blender && salt != SALT_RANDOM) {{
         blender_fractions_{d}d(hash, {cells}, level, seed, salt == SALT_COLOR,
                               fraction_x, fraction_y, fraction_z, fraction_w);
         return;
     }}
     int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(hash, {cells}, level, seed, salt, hash_x, hash_y, hash_z, hash_w);
+    cell_hash_{d}d(blender ? HASH_PCG : hash, {cells}, level, seed, salt, hash_x, hash_y, hash_z, hash_w);
 {_axes(4, lambda a: f"    fraction_{a} = float(hash_{a}) * UNIT;")}
 }}
 
-// The Random output of cell (cell, level): the split hash's (PCG under a Blender hash).
-float random_value_{d}d(int split_hash, {_params(d, "int", "cell_")}, int level, int seed)
-{{
-    int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(split_hash, {cells}, level, seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
-    return float(hash_x) * UNIT;
-}}
-
-// PCG's Random value of a cell (random_value_{d}d under a Blender hash).
+// PCG's Random value of a cell (Random under a Blender hash; for the Smooth F1 replay).
 float pcg_random_{d}d({_params(d, "int", "cell_")}, int level, int seed)
 {{
     int extra = key_extra(seed, level, SALT_RANDOM);
@@ -837,14 +844,22 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
     // the reported leaf: slot n - 1
 {_axes(d, lambda a: f"    int cell_{a} = n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3));")}
     int level = n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3));
-    float fraction_x, fraction_y, fraction_z, fraction_w;
-    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT, fraction_x, fraction_y, fraction_z, fraction_w);
     float size = level_size(level) * settings.inv_scale;
-{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter(settings, fraction_{a})) * size;")}
-    {_position_outputs(d)}
-    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_COLOR, fraction_x, fraction_y, fraction_z, fraction_w);
-    cell_color = color(fraction_x, fraction_y, fraction_z);
-    random = random_value_{d}d(settings.split_hash, {cells}, level, settings.seed);
+    // the point, its Color and Random through one hash site (less code to optimise)
+    for (int salt = SALT_POINT; salt <= SALT_RANDOM; salt++) {{
+        if (salt == SALT_SPLIT)
+            continue;
+        float fraction_x, fraction_y, fraction_z, fraction_w;
+        cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, salt, fraction_x, fraction_y, fraction_z, fraction_w);
+        if (salt == SALT_POINT) {{
+{_axes(d, lambda a: f"            float point_{a} = (float(cell_{a}) + jitter(settings, fraction_{a})) * size;")}
+            {_position_outputs(d).replace(chr(10) + "    ", chr(10) + "            ")}
+        }} else if (salt == SALT_COLOR) {{
+            cell_color = color(fraction_x, fraction_y, fraction_z);
+        }} else {{
+            random = fraction_x;
+        }}
+    }}
 }}
 """
 
@@ -1099,17 +1114,19 @@ def generate() -> dict[str, str]:
         _code_constants(),
         "// ---- hashes (generator/hashes.py) ------------------------------------------------\n\n",
         hashes.HELPERS_OSL, "\n",
-        "// The permutation of 0..255 of the PERMUTATION hash; callers mask the index.\n",
-        _table("int", "perm", hashes.PERMUTATION_TABLE, per_line=16), "\n",
+        "// The permutation of 0..255 of the PERMUTATION hash, read from the table each hash\n"
+        "// function that uses it declares once (a macro: no accessor inlined per lookup);\n"
+        "// callers mask the index.\n",
+        "#define perm(index) permutation_table[(index)]\n\n",
         "\n".join(hash_defs), "\n",
-        "\n".join(_cell_hash(d) for d in DIMENSIONS), "\n",
+        "\n".join(_cell_hash(d) for d in EMIT_ORDER), "\n",
         "// Blender 5.x's point hash (hash_int2/3/4_to_vector2/3/4 of its node_hash.h).\n",
         "\n".join(_hash_function(hdef) for hdef in hashes.BLENDER5_HASHES.values()), "\n",
-        "\n".join(_cell_fractions(d) for d in DIMENSIONS), "\n",
+        "\n".join(_cell_fractions(d) for d in EMIT_ORDER), "\n",
         SHARED_FUNCTIONS,
         _query_struct(),
     ]
-    for d in DIMENSIONS:
+    for d in EMIT_ORDER:
         parts.append(f"\n// ---- {d}D tables (generator/tables.py) ----------------------------------------\n\n")
         parts.append(_tables_osl(d))
         parts.append(_dimension_osl(d))

@@ -73,8 +73,10 @@ PERMUTATION_TABLE = _shuffled(PERMUTATION_SIZE, state=2019)
 # Helper functions the statements may call; their OSL text is emitted once (the
 # permutation table's accessor ``perm`` by emit_osl, which writes every table).
 HELPERS_OSL = f"""\
-// Logical shift right of a 32-bit int (OSL's >> is arithmetic), 0 < k < 32.
-int lsr(int value, int bits) {{ return (value >> bits) & ((1 << (32 - bits)) - 1); }}
+// Logical shift right of a 32-bit int (OSL's >> is arithmetic), 0 < bits < 32. A macro:
+// the mask of a constant shift folds when the shader compiles, and no call is inlined
+// (hundreds of sites: a function made the shader a tenth bigger to optimise per node).
+#define lsr(value, bits) (((value) >> (bits)) & ((1 << (32 - (bits))) - 1))
 
 // Fold the non-coordinate parts of a key into one int.
 int key_extra(int seed, int level, int salt)
@@ -173,11 +175,11 @@ PERMUTATION1D = _permutation("permutation1d", 2, 3)
 
 # per Hash setting (its identifier in addon/vocabulary.py) and dimension: the function
 HASHES = {
-    ("PCG", 1): PCG1D, ("MCG", 1): MCG1D, ("PERMUTATION", 1): PERMUTATION1D,
     ("PCG", 2): PCG3D, ("PCG", 3): PCG4D, ("PCG", 4): PCG4D,
     ("MCG", 2): MCG2D, ("MCG", 3): MCG3D, ("MCG", 4): MCG4D,
     ("PERMUTATION", 2): PERMUTATION2D, ("PERMUTATION", 3): PERMUTATION3D,
     ("PERMUTATION", 4): PERMUTATION4D,
+    ("PCG", 1): PCG1D, ("MCG", 1): MCG1D, ("PERMUTATION", 1): PERMUTATION1D,
 }
 
 
