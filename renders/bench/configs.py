@@ -119,11 +119,21 @@ def noise_configs(nodes: int, nodes_4d: int) -> list[dict]:
     return [_empty(s, n) for s in ("osl", "svm") for n in counts] + out
 
 
+# Worley's order in 4D is a slow table loop of 608 entries (~10 µs a query): a quarter of
+# the full run's CPU time went to its four rows, so only F1 and F2 are timed in 4D.
+WORLEY_4D_FEATURES = (0, 1)
+
+
+def has_worley_row(dims: int, feature: int) -> bool:
+    return dims != 4 or feature in WORLEY_4D_FEATURES
+
+
 def _noise_configs() -> list[dict]:
     dims_all, feats_all = (2, 3, 4), range(4)
     out = []
     for traversal in TRAVERSALS:
-        out += [cellular(d, f, traversal) for d in dims_all for f in feats_all]
+        out += [cellular(d, f, traversal) for d in dims_all for f in feats_all
+                if has_worley_row(d, f) or traversal != "worley"]
     out += [cellular(3, f, t, "MCG") for t in TRAVERSALS for f in feats_all]
     out += [cellular(2, 0, "optimal", "MCG")]  # (4D: a JIT of seconds per node, skipped)
     out += [cellular(3, f, "optimal", "PERMUTATION") for f in (0, 1)]

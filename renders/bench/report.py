@@ -24,7 +24,7 @@ MEASUREMENTS = tuple(
     (f"{d}D {C.FEATURES[f]} optimal ÷ Worley order"
      + (f" (paper {PAPER_OPTIMAL_OVER_WORLEY_3D[f]:.2f})" if d == 3 else ""),
      C.cellular_name(d, f), C.cellular_name(d, f, "worley"), None, None, "net")
-    for d in (2, 3, 4) for f in range(4))
+    for d in (2, 3, 4) for f in range(4) if C.has_worley_row(d, f))
 
 
 def _median(samples: list[dict], key: str) -> float:
