@@ -328,5 +328,18 @@ def cell_hash(hash_name: str, cells, level, seed, salt) -> list[np.ndarray]:
 
 
 def cell_units(hash_name: str, cells, level, seed, salt) -> list[np.ndarray]:
-    """The same as cell_hash, as floats in [0, 1)."""
-    return [h.astype(np.float64) * UNIT for h in cell_hash(hash_name, cells, level, seed, salt)]
+    """What a hash gives cells (list of d int arrays) at a level for a salt, as floats in
+    [0, 1]: our hashes' ints times 2^-24; under a Blender hash the point's fractions
+    (SALT_POINT) and the Color (SALT_COLOR) of Blender's hash of the cells' keys, PCG's
+    for the others (the compiled kernels.cell_fractions, which the reference uses)."""
+    if not hash_name.startswith("BLENDER"):
+        return [h.astype(np.float64) * UNIT for h in cell_hash(hash_name, cells, level, seed, salt)]
+    from addon import vocabulary as vocab
+    from . import kernels
+    d = len(cells)
+    P = kernels.Params(d, 1, 0, 2.0, vocab.HASH.code(hash_name), 0, 0.0, (0.0, 0.0, 0.0), 0.0,
+                       1.0, 1.0, int(seed), 0)
+    stacked = np.ascontiguousarray(np.stack([np.asarray(c, dtype=np.int64) for c in cells], 1))
+    levels = np.broadcast_to(np.asarray(level, dtype=np.int64), (len(stacked),)).copy()
+    out = kernels.fractions_of_cells(P, stacked, levels, salt)
+    return [out[:, k] for k in range(4 if salt == SALT_POINT and d == 4 else 3)]

@@ -218,3 +218,15 @@ def test_blender_key_offset_is_zero_for_seed_0_at_level_0_only():
         assert int(hashes.blender_offset(0, 0, k)) == 0
         assert 0 < int(hashes.blender_offset(1, 0, k)) <= hashes.BLENDER_OFFSET_MASK
         assert 0 < int(hashes.blender_offset(0, 1, k)) <= hashes.BLENDER_OFFSET_MASK
+
+
+def test_cell_units_of_blender_5_are_its_fractions_of_the_keys():
+    rng = np.random.default_rng(5)
+    cells = [rng.integers(-1000, 1000, 40) for _ in range(3)]
+    got = hashes.cell_units("BLENDER_5", cells, 0, 0, hashes.SALT_POINT)
+    want = hashes.blender5_fractions(cells)
+    assert all(np.array_equal(a, b) for a, b in zip(got, want))
+    seeded = hashes.cell_units("BLENDER_5", cells, 0, 3, hashes.SALT_POINT)
+    assert not np.array_equal(seeded[0], want[0])
+    ours = hashes.cell_units("PCG", cells, 0, 0, hashes.SALT_POINT)
+    assert all(np.all((u >= 0) & (u < 1)) for u in ours)
