@@ -278,3 +278,36 @@ def test_seed_translates_the_key_by_whole_cells():
                 shifted = kernels.fractions_of_cells(P0, cells + offset, levels, salt)
                 assert np.array_equal(seeded, shifted)
                 assert not np.array_equal(seeded, kernels.fractions_of_cells(P0, cells, levels, salt))
+
+
+# ---------------------------------------------------------- the OSL under Blender's hashes ----
+
+def osl_cases() -> list:
+    """Blender 5 and 4 in 2D-4D: F1-F4, F2-F1 on both grids (metrics and seeds varied), and
+    the Smooth F1 replay (1D is tests/test_one_dimension.py's)."""
+    cases = []
+    for i, (d, hash_name, feature, grid) in enumerate(
+            (d, h, f, g) for d in (2, 3, 4) for h in ("BLENDER_5", "BLENDER_4")
+            for f in (0, 1, 3, 4) for g in (0, 1)):
+        cases.append({"Dimensions": d, "Hash": vocab.HASH.code(hash_name), "Feature": feature,
+                      "Grid": grid, "Metric": i % 4, "Exponent": 1.5, "Seed": i % 3,
+                      "Traversal": (i // 4) % 2, "Randomness": (1.0, 0.8)[i % 2]})
+    for d in (1, 2, 3, 4):
+        for hash_name in ("BLENDER_5", "BLENDER_4"):
+            cases.append({"Dimensions": d, "Hash": vocab.HASH.code(hash_name), "Feature": 5,
+                          "Smoothness": 0.7, "Metric": d % 3, "Seed": d % 2})
+    return cases
+
+
+@pytest.mark.slow
+def test_osl_agrees_with_the_reference_under_blender_hashes():
+    from cycles_probe import compare_all
+    from test_osl_agrees_with_reference import random_queries
+    result = probe(osl_cases(), random_queries(200, seed=21))
+    failures, ties = [], 0
+    for case, comparison in zip(result.combinations, compare_all(result)):
+        ties += int(comparison.ties.sum())
+        if comparison.failing.any():
+            failures.append(f"{case}: {int(comparison.failing.sum())}\n" + comparison.example(2))
+    assert not failures, "\n".join(failures[:10])
+    assert ties <= 5, ties
