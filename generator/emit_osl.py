@@ -216,6 +216,73 @@ def _blender_fractions(d: int) -> str:
     }}"""
 
 
+def _blender_point_color(d: int) -> str:
+    """blender_point_color_Nd: a level-0 cell's point fractions and Color under a Blender
+    hash in one go, each hash computed once where the two share it (the Smooth F1 replay)."""
+    ints = _names(d, "bits_")
+    unit = lambda a: f"float(bits_{a}) * BLENDER_SCALE"  # noqa: E731
+    if d == 1:
+        body = """    float key = float(key_x);
+    fraction_x = hashnoise(key);
+    cell_color = color(fraction_x, hashnoise(key, 1.0), hashnoise(key, 2.0));"""
+    elif d == 2:
+        body = f"""    if (hash == HASH_BLENDER_5) {{
+        int bits_x, bits_y, bits_z;
+        {hashes.BLENDER5_2D.name}(key_x, key_y, bits_x, bits_y);
+        fraction_x = {unit("x")};
+        fraction_y = {unit("y")};
+        {hashes.BLENDER5_3D.name}(key_x, key_y, 0, bits_x, bits_y, bits_z);
+        cell_color = color({unit("x")}, {unit("y")}, {unit("z")});
+    }} else {{
+        point key = point(float(key_x), float(key_y), 1.0);
+        fraction_x = hashnoise(key[0], key[1]);
+        fraction_y = hashnoise(key);
+        cell_color = color(fraction_x, fraction_y, hashnoise(point(key[0], key[1], 2.0)));
+    }}"""
+    elif d == 3:
+        body = f"""    if (hash == HASH_BLENDER_5) {{
+        int {ints};
+        {hashes.BLENDER5_3D.name}({_names(d, "key_")}, {ints});
+{_axes(d, lambda a: f"        fraction_{a} = {unit(a)};")}
+    }} else {{
+        point key = point(float(key_x), float(key_y), float(key_z));
+        fraction_x = hashnoise(key);
+        fraction_y = hashnoise(key, 1.0);
+        fraction_z = hashnoise(key, 2.0);
+    }}
+    cell_color = color(fraction_x, fraction_y, fraction_z);  // the point's hash"""
+    else:
+        body = f"""    if (hash == HASH_BLENDER_5) {{
+        int {ints};
+        {hashes.BLENDER5_4D.name}({_names(d, "key_")}, {ints});
+{_axes(d, lambda a: f"        fraction_{a} = {unit(a)};")}
+        cell_color = color(fraction_x, fraction_y, fraction_z);
+    }} else {{
+        float x = float(key_x), y = float(key_y), z = float(key_z), w = float(key_w);
+        fraction_x = hashnoise(point(x, y, z), w);
+        fraction_y = hashnoise(point(w, x, y), z);
+        fraction_z = hashnoise(point(z, w, x), y);
+        fraction_w = hashnoise(point(y, z, w), x);
+        cell_color = color(fraction_x, hashnoise(point(z, x, w), y), hashnoise(point(w, z, y), x));
+    }}"""
+    return f"""// A level-0 cell's point fractions and Color under a Blender hash (as blender_fractions_{d}d
+// gives them), each hash computed once where the two share it (the Smooth F1 replay).
+void blender_point_color_{d}d(int hash, {_params(d, "int", "cell_")}, int seed,
+                             output float fraction_x, output float fraction_y,
+                             output float fraction_z, output float fraction_w,
+                             output color cell_color)
+{{
+    fraction_x = 0.0;
+    fraction_y = 0.0;
+    fraction_z = 0.0;
+    fraction_w = 0.0;
+    int level = 0;
+{_blender_key(d)}
+{body}
+}}
+"""
+
+
 def _cell_fractions(d: int) -> str:
     """blender_fractions_Nd, cell_fractions_Nd and random_value_Nd: what a cell's hash gives."""
     cells = _names(d, "cell_")
@@ -494,17 +561,16 @@ void blender_smooth_f1_{d}d(CellularSettings settings, {_params(d, "float", "coo
 {chr(10).join(loops)}
 {i}float fraction_x, fraction_y, fraction_z, fraction_w;
 {i}{_axes(d, lambda a: f"int key_{a} = cell_{a} + offset_{a};", " ")}
-{i}blender_fractions_{d}d(settings.hash, {_names(d, "key_")}, 0, settings.seed, 0,
-{i}                      fraction_x, fraction_y, fraction_z, fraction_w);
+{i}color point_color;
+{i}blender_point_color_{d}d(settings.hash, {_names(d, "key_")}, settings.seed,
+{i}                        fraction_x, fraction_y, fraction_z, fraction_w, point_color);
 {_axes(d, lambda a: f"{i}float point_{a} = float(offset_{a}) + jitter(settings, fraction_{a});")}
 {i}float point_distance = {"abs(point_x - local_x)" if d == 1 else f"metric_distance(settings, metric_value_{d}d(settings, " + _axes(d, lambda a: f"point_{a} - local_{a}", ", ") + "))"};
 {i}h = h == -1.0 ? 1.0 : smoothstep(0.0, 1.0, 0.5 + 0.5 * (smooth_distance - point_distance) / smoothness);
 {i}float correction = smoothness * h * (1.0 - h);
 {i}smooth_distance = mix(smooth_distance, point_distance, h) - correction;
 {i}correction /= 1.0 + 3.0 * smoothness;
-{i}blender_fractions_{d}d(settings.hash, {_names(d, "key_")}, 0, settings.seed, 1,
-{i}                      fraction_x, fraction_y, fraction_z, fraction_w);
-{i}smooth_color = mix(smooth_color, color(fraction_x, fraction_y, fraction_z), h) - correction;
+{i}smooth_color = mix(smooth_color, point_color, h) - correction;
 {_axes(d, lambda a: f"{i}smooth_{a} = mix(smooth_{a}, point_{a}, h) - correction;")}
 {i}smooth_random = mix(smooth_random, pcg_random_{d}d({_names(d, "key_")}, 0, settings.seed), h) - correction;
 {closes}
@@ -1123,6 +1189,7 @@ def generate() -> dict[str, str]:
         "// Blender 5.x's point hash (hash_int2/3/4_to_vector2/3/4 of its node_hash.h).\n",
         "\n".join(_hash_function(hdef) for hdef in hashes.BLENDER5_HASHES.values()), "\n",
         "\n".join(_cell_fractions(d) for d in EMIT_ORDER), "\n",
+        "\n".join(_blender_point_color(d) for d in EMIT_ORDER), "\n",
         SHARED_FUNCTIONS,
         _query_struct(),
     ]
