@@ -207,7 +207,9 @@ def check_against_node(version, values, hash_name, cases=None):
         ref = _reference(case, seen, hash_name)
         theirs = seen["Distance"].astype(np.float64)
         ours = ref["distance"]
-        close = np.abs(theirs - ours) <= 2e-5 * np.maximum(1.0, np.abs(ours))
+        # float32 rounding (Minkowski's pow in float32 reaches 1e-5)
+        tol = 5e-5 if case["Metric"] == 3 else 2e-5
+        close = np.abs(theirs - ours) <= tol * np.maximum(1.0, np.abs(ours))
         color_equal = np.all(_f32(ref["color"]) == seen["Color"], axis=1)
         point_close = np.all(np.abs(_point(ref, d) - _point(seen, d))
                              <= 2e-5 * np.maximum(1.0, np.abs(_point(ref, d))), axis=1)
@@ -215,7 +217,7 @@ def check_against_node(version, values, hash_name, cases=None):
             colour_close = np.all(np.abs(ref["color"] - seen["Color"]) <= 2e-5, axis=1)
             bad = ~(close & colour_close & point_close)
         else:
-            below = theirs < ours - 2e-5 * np.maximum(1.0, ours)  # nearer than exact: wrong
+            below = theirs < ours - tol * np.maximum(1.0, ours)  # nearer than exact: wrong
             found = close
             bad = below | (found & ~(color_equal & point_close))
             if found.mean() < 0.97:
