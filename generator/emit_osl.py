@@ -36,6 +36,9 @@ STACK_BITS = 5          # the descent's next-child index per level (0 .. 2^d) in
 # Dimensions whose shader holds the optimal order of every region (2D 8 x 20, 3D 72 x 116
 # entries): no symmetry decode per visit. 4D (384 x 608) maps the canonical row instead.
 REGION_TABLE_DIMENSIONS = (1, 2, 3)
+# Order of the per-dimension code in the file: 2D first (the first occurrence of a line is
+# 2D's, which tests/test_osl_mutants_are_detected.py mutates), 1D last.
+EMIT_ORDER = tuple(sorted(DIMENSIONS, key=lambda d: (d == 1, d)))
 
 
 def _axes(d: int, line, sep: str = "\n") -> str:
@@ -79,6 +82,14 @@ def _table(kind: str, name: str, values, per_line: int = 12) -> str:
             f"    return table[i];\n}}\n")
 
 
+def _local_table(name: str, values, per_line: int = 16) -> str:
+    """A local int array initialised from constants (folded by OSL's optimizer)."""
+    text = [str(int(v)) for v in values]
+    rows = [", ".join(text[i:i + per_line]) for i in range(0, len(text), per_line)]
+    body = ",\n        ".join(rows)
+    return f"    int {name}[{len(text)}] = {{\n        {body}\n    }};"
+
+
 def _pack_offset(offset) -> int:
     packed = 0
     for k, o in enumerate(offset):
@@ -107,6 +118,8 @@ def _hash_function(hdef: hashes.HashDef) -> str:
     locals_ = sorted({stmt.split()[0] for stmt in hdef.statements()}
                      - set(hdef.inputs) - set(hdef.outputs))
     body = [f"    int {v} = {v}_in;" for v in hdef.inputs]
+    if any("perm(" in stmt for stmt in hdef.statements()):
+        body.append(_local_table("permutation_table", hashes.PERMUTATION_TABLE))
     if locals_:
         body.append(f"    int {', '.join(locals_)};")
     body += [f"    {stmt};" for stmt in hdef.statements()]
@@ -203,6 +216,73 @@ def _blender_fractions(d: int) -> str:
     }}"""
 
 
+def _blender_point_color(d: int) -> str:
+    """blender_point_color_Nd: a level-0 cell's point fractions and Color under a Blender
+    hash in one go, each hash computed once where the two share it (the Smooth F1 replay)."""
+    ints = _names(d, "bits_")
+    unit = lambda a: f"float(bits_{a}) * BLENDER_SCALE"  # noqa: E731
+    if d == 1:
+        body = """    float key = float(key_x);
+    fraction_x = hashnoise(key);
+    cell_color = color(fraction_x, hashnoise(key, 1.0), hashnoise(key, 2.0));"""
+    elif d == 2:
+        body = f"""    if (hash == HASH_BLENDER_5) {{
+        int bits_x, bits_y, bits_z;
+        {hashes.BLENDER5_2D.name}(key_x, key_y, bits_x, bits_y);
+        fraction_x = {unit("x")};
+        fraction_y = {unit("y")};
+        {hashes.BLENDER5_3D.name}(key_x, key_y, 0, bits_x, bits_y, bits_z);
+        cell_color = color({unit("x")}, {unit("y")}, {unit("z")});
+    }} else {{
+        point key = point(float(key_x), float(key_y), 1.0);
+        fraction_x = hashnoise(key[0], key[1]);
+        fraction_y = hashnoise(key);
+        cell_color = color(fraction_x, fraction_y, hashnoise(point(key[0], key[1], 2.0)));
+    }}"""
+    elif d == 3:
+        body = f"""    if (hash == HASH_BLENDER_5) {{
+        int {ints};
+        {hashes.BLENDER5_3D.name}({_names(d, "key_")}, {ints});
+{_axes(d, lambda a: f"        fraction_{a} = {unit(a)};")}
+    }} else {{
+        point key = point(float(key_x), float(key_y), float(key_z));
+        fraction_x = hashnoise(key);
+        fraction_y = hashnoise(key, 1.0);
+        fraction_z = hashnoise(key, 2.0);
+    }}
+    cell_color = color(fraction_x, fraction_y, fraction_z);  // the point's hash"""
+    else:
+        body = f"""    if (hash == HASH_BLENDER_5) {{
+        int {ints};
+        {hashes.BLENDER5_4D.name}({_names(d, "key_")}, {ints});
+{_axes(d, lambda a: f"        fraction_{a} = {unit(a)};")}
+        cell_color = color(fraction_x, fraction_y, fraction_z);
+    }} else {{
+        float x = float(key_x), y = float(key_y), z = float(key_z), w = float(key_w);
+        fraction_x = hashnoise(point(x, y, z), w);
+        fraction_y = hashnoise(point(w, x, y), z);
+        fraction_z = hashnoise(point(z, w, x), y);
+        fraction_w = hashnoise(point(y, z, w), x);
+        cell_color = color(fraction_x, hashnoise(point(z, x, w), y), hashnoise(point(w, z, y), x));
+    }}"""
+    return f"""// A level-0 cell's point fractions and Color under a Blender hash (as blender_fractions_{d}d
+// gives them), each hash computed once where the two share it (the Smooth F1 replay).
+void blender_point_color_{d}d(int hash, {_params(d, "int", "cell_")}, int seed,
+                             output float fraction_x, output float fraction_y,
+                             output float fraction_z, output float fraction_w,
+                             output color cell_color)
+{{
+    fraction_x = 0.0;
+    fraction_y = 0.0;
+    fraction_z = 0.0;
+    fraction_w = 0.0;
+    int level = 0;
+{_blender_key(d)}
+{body}
+}}
+"""
+
+
 def _cell_fractions(d: int) -> str:
     """blender_fractions_Nd, cell_fractions_Nd and random_value_Nd: what a cell's hash gives."""
     cells = _names(d, "cell_")
@@ -226,30 +306,24 @@ void blender_fractions_{d}d(int hash, {_params(d, "int", "cell_")}, int level, i
 }}
 
 // The hash of cell (cell, level) as 4 floats in [0, 1]: the fractions of its feature point
-// (SALT_POINT; placed by jitter) or its Color (SALT_COLOR). Our hashes: ints in
-// [0, 2^24) times UNIT; Blender's: blender_fractions.
+// (SALT_POINT; placed by jitter), its Color (SALT_COLOR) or Random (the first of
+// SALT_RANDOM). Our hashes: ints in [0, 2^24) times UNIT; Blender's: blender_fractions
+// for the point and the Color, PCG for Random.
 void cell_fractions_{d}d(int hash, {_params(d, "int", "cell_")}, int level, int seed, int salt,
                         {fractions})
 {{
-    if (hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4) {{
+    int blender = hash == HASH_BLENDER_5 || hash == HASH_BLENDER_4;
+    if (blender && salt != SALT_RANDOM) {{
         blender_fractions_{d}d(hash, {cells}, level, seed, salt == SALT_COLOR,
                               fraction_x, fraction_y, fraction_z, fraction_w);
         return;
     }}
     int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(hash, {cells}, level, seed, salt, hash_x, hash_y, hash_z, hash_w);
+    cell_hash_{d}d(blender ? HASH_PCG : hash, {cells}, level, seed, salt, hash_x, hash_y, hash_z, hash_w);
 {_axes(4, lambda a: f"    fraction_{a} = float(hash_{a}) * UNIT;")}
 }}
 
-// The Random output of cell (cell, level): the split hash's (PCG under a Blender hash).
-float random_value_{d}d(int split_hash, {_params(d, "int", "cell_")}, int level, int seed)
-{{
-    int hash_x, hash_y, hash_z, hash_w;
-    cell_hash_{d}d(split_hash, {cells}, level, seed, SALT_RANDOM, hash_x, hash_y, hash_z, hash_w);
-    return float(hash_x) * UNIT;
-}}
-
-// PCG's Random value of a cell (random_value_{d}d under a Blender hash).
+// PCG's Random value of a cell (Random under a Blender hash; for the Smooth F1 replay).
 float pcg_random_{d}d({_params(d, "int", "cell_")}, int level, int seed)
 {{
     int extra = key_extra(seed, level, SALT_RANDOM);
@@ -513,17 +587,16 @@ void blender_smooth_f1_{d}d(CellularSettings settings, {_params(d, "float", "coo
 {chr(10).join(loops)}
 {i}float fraction_x, fraction_y, fraction_z, fraction_w;
 {i}{_axes(d, lambda a: f"int key_{a} = cell_{a} + offset_{a};", " ")}
-{i}blender_fractions_{d}d(settings.hash, {_names(d, "key_")}, 0, settings.seed, 0,
-{i}                      fraction_x, fraction_y, fraction_z, fraction_w);
+{i}color point_color;
+{i}blender_point_color_{d}d(settings.hash, {_names(d, "key_")}, settings.seed,
+{i}                        fraction_x, fraction_y, fraction_z, fraction_w, point_color);
 {_axes(d, lambda a: f"{i}float point_{a} = float(offset_{a}) + jitter(settings, fraction_{a});")}
 {i}float point_distance = {"abs(point_x - local_x)" if d == 1 else f"metric_distance(settings, metric_value_{d}d(settings, " + _axes(d, lambda a: f"point_{a} - local_{a}", ", ") + "))"};
 {i}h = h == -1.0 ? 1.0 : smoothstep(0.0, 1.0, 0.5 + 0.5 * (smooth_distance - point_distance) / smoothness);
 {i}float correction = smoothness * h * (1.0 - h);
 {i}smooth_distance = mix(smooth_distance, point_distance, h) - correction;
 {i}correction /= 1.0 + 3.0 * smoothness;
-{i}blender_fractions_{d}d(settings.hash, {_names(d, "key_")}, 0, settings.seed, 1,
-{i}                      fraction_x, fraction_y, fraction_z, fraction_w);
-{i}smooth_color = mix(smooth_color, color(fraction_x, fraction_y, fraction_z), h) - correction;
+{i}smooth_color = mix(smooth_color, point_color, h) - correction;
 {_axes(d, lambda a: f"{i}smooth_{a} = mix(smooth_{a}, point_{a}, h) - correction;")}
 {i}smooth_random = mix(smooth_random, pcg_random_{d}d({_names(d, "key_")}, 0, settings.seed), h) - correction;
 {closes}
@@ -587,9 +660,8 @@ void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int f
     for (int k = first; k < 3; k++) {{
         int salt = k == 0 ? SALT_POINT : (k == 1 ? SALT_COLOR : SALT_RANDOM);
         float fraction_x, fraction_y, fraction_z, fraction_w;
-        // Random: the split hash's (PCG under a Blender hash), as random_value
-        cell_fractions_{d}d(k == 2 ? settings.split_hash : settings.hash, {cells}, level,
-                           settings.seed, salt, fraction_x, fraction_y, fraction_z, fraction_w);
+        cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, salt,
+                           fraction_x, fraction_y, fraction_z, fraction_w);
         if (k == 0) {{
 {_axes(d, lambda a: f"            jitter_{a} = jitter(settings, fraction_{a});")}
         }} else if (k == 1)
@@ -1409,17 +1481,20 @@ def generate() -> dict[str, str]:
         _code_constants(),
         "// ---- hashes (generator/hashes.py) ------------------------------------------------\n\n",
         hashes.HELPERS_OSL, "\n",
-        "// The permutation of 0..255 of the PERMUTATION hash; callers mask the index.\n",
-        _table("int", "perm", hashes.PERMUTATION_TABLE, per_line=16), "\n",
+        "// The permutation of 0..255 of the PERMUTATION hash, read from the table each hash\n"
+        "// function that uses it declares once (a macro: no accessor inlined per lookup);\n"
+        "// callers mask the index.\n",
+        "#define perm(index) permutation_table[(index)]\n\n",
         "\n".join(hash_defs), "\n",
-        "\n".join(_cell_hash(d) for d in DIMENSIONS), "\n",
+        "\n".join(_cell_hash(d) for d in EMIT_ORDER), "\n",
         "// Blender 5.x's point hash (hash_int2/3/4_to_vector2/3/4 of its node_hash.h).\n",
         "\n".join(_hash_function(hdef) for hdef in hashes.BLENDER5_HASHES.values()), "\n",
-        "\n".join(_cell_fractions(d) for d in DIMENSIONS), "\n",
+        "\n".join(_cell_fractions(d) for d in EMIT_ORDER), "\n",
+        "\n".join(_blender_point_color(d) for d in EMIT_ORDER), "\n",
         SHARED_FUNCTIONS,
         _query_struct(),
     ]
-    for d in DIMENSIONS:
+    for d in EMIT_ORDER:
         parts.append(f"\n// ---- {d}D tables (generator/tables.py) ----------------------------------------\n\n")
         parts.append(_tables_osl(d))
         parts.append(_dimension_osl(d))

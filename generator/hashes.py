@@ -73,8 +73,10 @@ PERMUTATION_TABLE = _shuffled(PERMUTATION_SIZE, state=2019)
 # Helper functions the statements may call; their OSL text is emitted once (the
 # permutation table's accessor ``perm`` by emit_osl, which writes every table).
 HELPERS_OSL = f"""\
-// Logical shift right of a 32-bit int (OSL's >> is arithmetic), 0 < k < 32.
-int lsr(int value, int bits) {{ return (value >> bits) & ((1 << (32 - bits)) - 1); }}
+// Logical shift right of a 32-bit int (OSL's >> is arithmetic), 0 < bits < 32. A macro:
+// the mask of a constant shift folds when the shader compiles, and no call is inlined
+// (hundreds of sites: a function made the shader a tenth bigger to optimise per node).
+#define lsr(value, bits) (((value) >> (bits)) & ((1 << (32 - (bits))) - 1))
 
 // Fold the non-coordinate parts of a key into one int.
 int key_extra(int seed, int level, int salt)
@@ -173,11 +175,11 @@ PERMUTATION1D = _permutation("permutation1d", 2, 3)
 
 # per Hash setting (its identifier in addon/vocabulary.py) and dimension: the function
 HASHES = {
-    ("PCG", 1): PCG1D, ("MCG", 1): MCG1D, ("PERMUTATION", 1): PERMUTATION1D,
     ("PCG", 2): PCG3D, ("PCG", 3): PCG4D, ("PCG", 4): PCG4D,
     ("MCG", 2): MCG2D, ("MCG", 3): MCG3D, ("MCG", 4): MCG4D,
     ("PERMUTATION", 2): PERMUTATION2D, ("PERMUTATION", 3): PERMUTATION3D,
     ("PERMUTATION", 4): PERMUTATION4D,
+    ("PCG", 1): PCG1D, ("MCG", 1): MCG1D, ("PERMUTATION", 1): PERMUTATION1D,
 }
 
 
@@ -326,5 +328,18 @@ def cell_hash(hash_name: str, cells, level, seed, salt) -> list[np.ndarray]:
 
 
 def cell_units(hash_name: str, cells, level, seed, salt) -> list[np.ndarray]:
-    """The same as cell_hash, as floats in [0, 1)."""
-    return [h.astype(np.float64) * UNIT for h in cell_hash(hash_name, cells, level, seed, salt)]
+    """What a hash gives cells (list of d int arrays) at a level for a salt, as floats in
+    [0, 1]: our hashes' ints times 2^-24; under a Blender hash the point's fractions
+    (SALT_POINT) and the Color (SALT_COLOR) of Blender's hash of the cells' keys, PCG's
+    for the others (the compiled kernels.cell_fractions, which the reference uses)."""
+    if not hash_name.startswith("BLENDER"):
+        return [h.astype(np.float64) * UNIT for h in cell_hash(hash_name, cells, level, seed, salt)]
+    from addon import vocabulary as vocab
+    from . import kernels
+    d = len(cells)
+    P = kernels.Params(d, 1, 0, 2.0, vocab.HASH.code(hash_name), 0, 0.0, (0.0, 0.0, 0.0), 0.0,
+                       1.0, 1.0, int(seed), 0)
+    stacked = np.ascontiguousarray(np.stack([np.asarray(c, dtype=np.int64) for c in cells], 1))
+    levels = np.broadcast_to(np.asarray(level, dtype=np.int64), (len(stacked),)).copy()
+    out = kernels.fractions_of_cells(P, stacked, levels, salt)
+    return [out[:, k] for k in range(4 if salt == SALT_POINT and d == 4 else 3)]

@@ -207,7 +207,9 @@ def check_against_node(version, values, hash_name, cases=None):
         ref = _reference(case, seen, hash_name)
         theirs = seen["Distance"].astype(np.float64)
         ours = ref["distance"]
-        close = np.abs(theirs - ours) <= 2e-5 * np.maximum(1.0, np.abs(ours))
+        # float32 rounding (Minkowski's pow in float32 reaches 1e-5)
+        tol = 5e-5 if case["Metric"] == 3 else 2e-5
+        close = np.abs(theirs - ours) <= tol * np.maximum(1.0, np.abs(ours))
         color_equal = np.all(_f32(ref["color"]) == seen["Color"], axis=1)
         point_close = np.all(np.abs(_point(ref, d) - _point(seen, d))
                              <= 2e-5 * np.maximum(1.0, np.abs(_point(ref, d))), axis=1)
@@ -215,7 +217,7 @@ def check_against_node(version, values, hash_name, cases=None):
             colour_close = np.all(np.abs(ref["color"] - seen["Color"]) <= 2e-5, axis=1)
             bad = ~(close & colour_close & point_close)
         else:
-            below = theirs < ours - 2e-5 * np.maximum(1.0, ours)  # nearer than exact: wrong
+            below = theirs < ours - tol * np.maximum(1.0, ours)  # nearer than exact: wrong
             found = close
             bad = below | (found & ~(color_equal & point_close))
             if found.mean() < 0.97:
@@ -278,3 +280,36 @@ def test_seed_translates_the_key_by_whole_cells():
                 shifted = kernels.fractions_of_cells(P0, cells + offset, levels, salt)
                 assert np.array_equal(seeded, shifted)
                 assert not np.array_equal(seeded, kernels.fractions_of_cells(P0, cells, levels, salt))
+
+
+# ---------------------------------------------------------- the OSL under Blender's hashes ----
+
+def osl_cases() -> list:
+    """Blender 5 and 4 in 2D-4D: F1-F4, F2-F1 on both grids (metrics and seeds varied), and
+    the Smooth F1 replay (1D is tests/test_one_dimension.py's)."""
+    cases = []
+    for i, (d, hash_name, feature, grid) in enumerate(
+            (d, h, f, g) for d in (2, 3, 4) for h in ("BLENDER_5", "BLENDER_4")
+            for f in (0, 1, 3, 4) for g in (0, 1)):
+        cases.append({"Dimensions": d, "Hash": vocab.HASH.code(hash_name), "Feature": feature,
+                      "Grid": grid, "Metric": i % 4, "Exponent": 1.5, "Seed": i % 3,
+                      "Traversal": (i // 4) % 2, "Randomness": (1.0, 0.8)[i % 2]})
+    for d in (1, 2, 3, 4):
+        for hash_name in ("BLENDER_5", "BLENDER_4"):
+            cases.append({"Dimensions": d, "Hash": vocab.HASH.code(hash_name), "Feature": 5,
+                          "Smoothness": 0.7, "Metric": d % 3, "Seed": d % 2})
+    return cases
+
+
+@pytest.mark.slow
+def test_osl_agrees_with_the_reference_under_blender_hashes():
+    from cycles_probe import compare_all
+    from test_osl_agrees_with_reference import random_queries
+    result = probe(osl_cases(), random_queries(200, seed=21))
+    failures, ties = [], 0
+    for case, comparison in zip(result.combinations, compare_all(result)):
+        ties += int(comparison.ties.sum())
+        if comparison.failing.any():
+            failures.append(f"{case}: {int(comparison.failing.sum())}\n" + comparison.example(2))
+    assert not failures, "\n".join(failures[:10])
+    assert ties <= 5, ties
