@@ -545,6 +545,14 @@ def box_value(P, q, x, level):
 
 
 @njit(cache=True)
+def leaf_color_random(P, x, level, color):
+    """Colour of leaf (x, level) into color[:3]; returns its random value."""
+    f = cell_fractions(P, x, level, SALT_COLOR)
+    color[0], color[1], color[2] = f[0], f[1], f[2]
+    return cell_fractions(P, x, level, SALT_RANDOM)[0]
+
+
+@njit(cache=True)
 def leaf_outputs(P, cells, levels):
     """Feature points (m, d), colours (m, 3) and random values (m,) of leaves."""
     m = cells.shape[0]
@@ -555,9 +563,7 @@ def leaf_outputs(P, cells, levels):
     for i in range(m):
         x[:P.d] = cells[i]
         feature_point(P, x, levels[i], points[i])
-        f = cell_fractions(P, x, levels[i], SALT_COLOR)
-        colors[i, 0], colors[i, 1], colors[i, 2] = f[0], f[1], f[2]
-        randoms[i] = cell_fractions(P, x, levels[i], SALT_RANDOM)[0]
+        randoms[i] = leaf_color_random(P, x, levels[i], colors[i])
     return points, colors, randoms
 
 

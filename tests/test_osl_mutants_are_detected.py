@@ -1,8 +1,9 @@
 """The agreement with the reference notices a shader that is wrong in one small place.
 
-Each mutant changes one thing in the generated shader (the first occurrence of a string,
-which is in the 2D code the probe renders); the 2D agreement on a few hundred queries must
-then fail. A mutant whose string is gone fails loudly, so the list follows the emitter.
+Each mutant changes one thing in the generated shader (the first occurrence of a string
+after a marker: the 2D code the probe renders, or PCG3D, the hash 2D uses); the 2D
+agreement on a few hundred queries must then fail. A mutant whose string is gone fails
+loudly, so the list follows the emitter.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from cycles_probe import SHADER_PATH, compare_all, probe
 from test_osl_agrees_with_reference import random_queries
 
 MUTANTS = {
-    "hash constant": ("1013904223", "1013904225"),
+    "hash constant": ("1013904223", "1013904225", "void pcg3d("),
     # the canonical region's row of the per-region order (2D reads region_order_2d)
     "order table entry": ("int region_order_2d(int i)\n{\n    int table[160] = {\n"
                           "        4194323, 4202522, 65563, 4206602, 61451,",
@@ -27,18 +28,41 @@ MUTANTS = {
     # the unrolled insertion into the n best (slot 1 compared with the wrong slot)
     "insertion": ("    if (n > 1) {\n        if (value >= nearest.value_0) {",
                   "    if (n > 1) {\n        if (value >= nearest.value_1) {"),
+    # Distance to Edge's shrinking bound d1 + 2 E (triangle inequality) made too tight
+    "edge bound": ("float bound = nearest.f1 + 2.0 * edge;", "float bound = nearest.f1 + 0.5 * edge;"),
+    # Smooth F1 on the adaptive grid: a coarse leaf counted once per neighbor reaching it
+    "coarse leaf once": (": (home_x != walk.via_x || home_y != walk.via_y))", ": 0)"),
+    # octaves: the fractional last octave taken whole
+    "fractional octave": ("float remainder = detail - floor(detail);", "float remainder = 1.0;"),
+    # N-Sphere Radius: p1 itself taken as its own nearest point
+    "n-sphere point": ("radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0)",
+                       "radius = sqrt(is_p1 ? nearest.value_0 : nearest.value_1)"),
 }
+SECTION_2D = "// ---- 2D tables"  # where the 2D code starts (1D's comes first)
+# 2D, every feature and grid, octaves, and a finely split adaptive grid for Smooth F1
+COMBINATIONS = ([{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(8) for g in (0, 1)]
+                + [{"Dimensions": 2, "Feature": f, "Detail": 2.5} for f in (0, 6)]
+                + [{"Dimensions": 2, "Feature": 5, "Grid": 1, "MaxDepth": 3,
+                    "SplitProbability": 0.7, "Scale": 1.0}])
+
+
+@pytest.mark.slow
+def test_the_unmutated_shader_agrees():
+    """Else every mutant would be "detected"."""
+    result = probe(COMBINATIONS, random_queries(400, seed=5))
+    assert sum(int(c.failing.sum()) for c in compare_all(result)) == 0
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("mutant", list(MUTANTS))
 def test_a_corrupted_shader_is_detected(tmp_path, mutant):
-    old, new = MUTANTS[mutant]
+    old, new, after = (*MUTANTS[mutant], SECTION_2D)[:3]
     source = SHADER_PATH.read_text()
-    assert old in source, f"mutation {mutant!r}: {old!r} is no longer in the shader"
+    start = source.find(after)
+    assert start >= 0 and old in source[start:], (
+        f"mutation {mutant!r}: {old!r} is no longer in the shader after {after!r}")
     corrupted = tmp_path / "corrupted.osl"
-    corrupted.write_text(source.replace(old, new, 1))
-    combos = [{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(4) for g in (0, 1)]
-    result = probe(combos, random_queries(400, seed=5), shader_path=corrupted)
+    corrupted.write_text(source[:start] + source[start:].replace(old, new, 1))
+    result = probe(COMBINATIONS, random_queries(400, seed=5), shader_path=corrupted)
     failing = sum(int(c.failing.sum()) for c in compare_all(result))
     assert failing > 0, f"the agreement test does not notice the {mutant} mutation"
