@@ -673,10 +673,9 @@ void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int f
 
 // Colour, feature point (cells of the octave), W and random value of leaf (cell, level).
 void leaf_attributes_{d}d(CellularSettings settings, {cell_params}, int level,
-                         output color cell_color, output point position,
-                         output float position_w, output float random)
+                         {_params(d, "output float", "jitter_")}, output color cell_color,
+                         output point position, output float position_w, output float random)
 {{
-    float {_names(d, "jitter_")};
     leaf_hashes_{d}d(settings, {cells}, level, 0, {_names(d, "jitter_")}, cell_color, random);
     float size = level_size(level);
 {_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter_{a}) * size;")}
@@ -1018,19 +1017,17 @@ Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "
     return query;
 }}
 
-// Set up the second pass after the n nearest (docs/features.md): keep p1, then either a
+// Set up the second pass after the n nearest (docs/features.md): keep p1 (leaf (cell,
+// level), its point at jitter in it: the outputs' hashes, computed already), then either a
 // query centred at p1 (N-Sphere Radius: home, local) or a fixed bound (Smooth F1: F1 + s;
 // Distance to Edge: d1 + 2 E, shrinking as E does, from no bound until a point is seen).
-void second_pass_{d}d(CellularSettings settings, Query query, output Nearest nearest,
+void second_pass_{d}d(CellularSettings settings, Query query, {cell_params}, int level,
+                     {_params(d, "float", "jitter_")}, output Nearest nearest,
                      {_params(d, "output int", "home_")}, {_params(d, "output float", "local_")})
 {{
     nearest.pass = 2;
-{_axes(d, lambda a: f"    int cell_{a} = nearest.cell_{a}_0;")}
-    int level = nearest.level_0;
 {_axes(d, lambda a: f"    nearest.p1_cell_{a} = cell_{a};")}
     nearest.p1_level = level;
-    float {_names(d, "jitter_")};
-    point_jitter_{d}d(settings, {cells}, level, {_names(d, "jitter_")});
     float size = level_size(level);
     if (settings.two_pass == TWO_PASS_QUERY) {{
 {_axes(d, lambda a: f"        home_{a} = cell_{a} >> level;")}
@@ -1075,20 +1072,30 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
 {_axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));")}
 {_axes(d, lambda a: f"    float local_{a} = coord_{a} - float(home_{a});")}
     Nearest nearest = {{ {nearest_init} }};
-    // the first pass, then the second (if the feature has one) through the same calls
-    // (if/else, no code after a break: a constant TWO_PASS_NONE folds the rest away)
+    int {cells}, level;
+    float {_names(d, "jitter_")};
+    // the first pass, then the second (if the feature has one) through the same calls; the
+    // reported leaf's outputs after the first (slot n - 1; p1, slot 0, for a second pass):
+    // one hash site for them and for p1's point (if/else, no code after a break: a
+    // constant TWO_PASS_NONE folds the rest away)
     while (1) {{
         Query query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_names(d, "local_")});
         search_{d}d(settings, query, nearest);
+        if (nearest.pass == 1) {{
+            int n = settings.two_pass != TWO_PASS_NONE || settings.feature == FEATURE_F2_F1 ? 1 : settings.n;
+{_axes(d, lambda a: f"            cell_{a} = n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3));")}
+            level = n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3));
+            leaf_attributes_{d}d(settings, {cells}, level, {_names(d, "jitter_")}, cell_color, position, position_w, random);
+        }}
         if (settings.two_pass != TWO_PASS_NONE && nearest.pass == 1)
-            second_pass_{d}d(settings, query, nearest, {_names(d, "home_")}, {_names(d, "local_")});
+            second_pass_{d}d(settings, query, {cells}, level, {_names(d, "jitter_")}, nearest,
+                             {_names(d, "home_")}, {_names(d, "local_")});
         else
             break;
     }}
     radius = 0.0;
     int n = settings.n;
     if (settings.two_pass != TWO_PASS_NONE) {{
-        n = 0;  // p1
         if (settings.feature == FEATURE_DISTANCE_TO_EDGE)
             distance = nearest.edge;
         else if (settings.feature == FEATURE_N_SPHERE_RADIUS) {{
@@ -1100,14 +1107,9 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
             distance = nearest.f1 - settings.smoothness / 4.0 * nearest.weight;
     }} else if (settings.feature == FEATURE_F2_F1) {{
         distance = metric_distance(settings, nearest.value_1) - metric_distance(settings, nearest.value_0);
-        n = 1;
     }} else {{
         distance = metric_distance(settings, nth_value(n, nearest));
     }}
-    // the reported leaf: slot n - 1, or p1
-{_axes(d, lambda a: f"    int cell_{a} = n == 0 ? nearest.p1_cell_{a} : (n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3)));")}
-    int level = n == 0 ? nearest.p1_level : (n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3)));
-    leaf_attributes_{d}d(settings, {cells}, level, cell_color, position, position_w, random);
     if (settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1) {{
         // weighted means: p1 with weight 1, every other point with k(t)
         float total = nearest.weight + 1.0;
