@@ -452,9 +452,10 @@ def _rows_where(cases, rows, predicate):
 def test_checker_reproduces_blender_where_blender_searches_enough(parity):
     """Where Blender's own search is exact (Euclidean F1 in 2D-4D, F1 in 1D) the checker
     must agree with Blender within TOL on every query and output; where the truth is
-    Blender's own fold (Smooth F1) within FOLD_TOL: Blender folds in float32, and over
-    its 5^d steps with Minkowski 0.5 its rounding reaches about 1e-4 (counted as Blender
-    wrong in the table when above TOL). A wrong hash or point placement errs by ~0.1-1.
+    Blender's own fold (Smooth F1) within FOLD_TOL: Blender folds in float32 with OSL's
+    pow, whose error on a Minkowski 0.5 distance (seen: 8.6e-6 at 3.75, where a float32
+    replay errs by 1e-7) the fold's 5^d steps amplify to about 1e-4 in Color (counted as
+    Blender wrong in the table when above TOL). A wrong hash or placement errs by 0.1-1.
     This proves the checker's point and colour hashes per version and dimension, and the
     harness's read-back."""
     cases, _, rows = parity
