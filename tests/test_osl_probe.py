@@ -12,17 +12,21 @@ from cycles_probe import probe, settings_of
 
 ECHO_OSL = """
 shader cellular_noise(point Vector = P, float W = 0.0, float Scale = 5.0,
-    float Randomness = 1.0, float Exponent = 0.5, int Seed = 0, int Dimensions = 3,
+    float Detail = 0.0, float Roughness = 0.5, float Lacunarity = 2.0, float Smoothness = 1.0,
+    float Randomness = 1.0, float Exponent = 0.5, int Normalize = 0, int Seed = 0, int Dimensions = 3,
     int Feature = 0, int Metric = 0, int Grid = 0, int MaxDepth = 2,
     float SplitProbability = 0.5, vector DensityGradient = vector(0.0),
     float DensityOffset = 1.0, int Hash = 0, int Traversal = 0,
     output float Distance = 0.0, output color Color = color(0.0),
-    output point Position = point(0.0), output float OutW = 0.0, output float Random = 0.0)
+    output point Position = point(0.0), output float OutW = 0.0, output float Radius = 0.0,
+    output float Random = 0.0)
 {
     Distance = Scale;
     Color = color(Vector[0], Vector[1], Vector[2]);
     Position = point(Randomness, Exponent, SplitProbability) + DensityGradient * 1000.0;
     OutW = W * DensityOffset;
+    // dyadic test values: every sum below is exact in float32
+    Radius = Detail + 16.0 * Lacunarity + 256.0 * Smoothness + 4096.0 * Roughness + 65536.0 * Normalize;
     Random = Seed + 16 * (Metric + 4 * (Grid + 2 * (MaxDepth + 8 * (Hash + 2 * Traversal))));
 }
 """
@@ -31,7 +35,8 @@ COMBOS = [
     {},
     {"Scale": -3.25, "Randomness": 0.125, "Exponent": 7.5, "Seed": 12345, "Metric": 3,
      "Grid": 1, "MaxDepth": 4, "Hash": 1, "Traversal": 1, "Dimensions": 4, "Feature": 4,
-     "SplitProbability": 0.3, "DensityGradient": (0.5, -0.25, 2.0), "DensityOffset": -2.0},
+     "SplitProbability": 0.3, "DensityGradient": (0.5, -0.25, 2.0), "DensityOffset": -2.0,
+     "Detail": 2.5, "Roughness": 0.75, "Lacunarity": 3.0, "Smoothness": 0.25, "Normalize": 1},
     {"Dimensions": -1, "Feature": 99, "Scale": 0.0},
 ]
 # Exact float32 values, including signed zero, tiny, huge and non-dyadic ones.
@@ -57,6 +62,8 @@ def expected_outputs(settings: dict, queries: np.ndarray) -> dict:
             "Distance": np.full(n, s["Scale"]), "Color": queries[:, :3],
             "Position": np.tile(position, (n, 1)), "OutW": queries[:, 3] * s["DensityOffset"],
             "Random": np.full(n, code, np.float32),
+            "Radius": np.full(n, s["Detail"] + 16 * s["Lacunarity"] + 256 * s["Smoothness"]
+                              + 4096 * s["Roughness"] + 65536 * s["Normalize"], np.float32),
             "Dimensions": np.full(n, s["Dimensions"]), "Feature": np.full(n, s["Feature"])}
 
 

@@ -278,12 +278,16 @@ def compare_case(case: truth.Case, values: dict, major: int) -> dict:
     ours_wrong = np.zeros(n, bool)
     ours_differ = np.zeros(n, bool)
     per_output = {}
+    # Smooth F1's truth is Blender's float32 fold (with OSL's pow); its float64 replay can
+    # only decide it to FOLD_TOL (a Minkowski 0.5 query reached 1.006e-4 in Color in 4.5,
+    # where our value equals Blender's). Every other truth is exact to TOL.
+    exact_tol = FOLD_TOL if case.feature == "smooth_f1" else TOL
     for name in truth.compared_outputs(case):
         decided = np.ones(n, bool) if name == "Distance" else ~exact["ambiguous"]
         b = values["B"][name]
         o = values["O"][name]
-        e_b = decided & (_error(b, exact[name]) > TOL)
-        e_o = decided & (_error(o, exact[name]) > TOL)
+        e_b = decided & (_error(b, exact[name]) > exact_tol)
+        e_o = decided & (_error(o, exact[name]) > exact_tol)
         d_ob = decided & (_error(o, b) > TOL)
         blender_wrong |= e_b
         ours_wrong |= e_o
