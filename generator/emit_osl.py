@@ -653,11 +653,11 @@ def _dimension_osl(d: int) -> str:
 // The hashes of leaf (cell, level), from `first` on: its point's position in the cell
 // ([0, 1) per axis), its colour, its random value. One cell_hash call in a loop: OSL
 // inlines every call, and each holds every hash.
-void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int first,
+void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int first, int last,
                      {_params(d, "output float", "jitter_")}, output color cell_color,
                      output float random)
 {{
-    for (int k = first; k < 3; k++) {{
+    for (int k = first; k < last; k++) {{
         int salt = k == 0 ? SALT_POINT : (k == 1 ? SALT_COLOR : SALT_RANDOM);
         float fraction_x, fraction_y, fraction_z, fraction_w;
         cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, salt,
@@ -676,7 +676,7 @@ void leaf_attributes_{d}d(CellularSettings settings, {cell_params}, int level,
                          {_params(d, "output float", "jitter_")}, output color cell_color,
                          output point position, output float position_w, output float random)
 {{
-    leaf_hashes_{d}d(settings, {cells}, level, 0, {_names(d, "jitter_")}, cell_color, random);
+    leaf_hashes_{d}d(settings, {cells}, level, 0, 3, {_names(d, "jitter_")}, cell_color, random);
     float size = level_size(level);
 {_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter_{a}) * size;")}
     {_position_outputs(d)}
@@ -716,7 +716,7 @@ int in_neighborhood_{d}d(Query query, {cell_params})
 // (slot n - 1 holds it), not the nearest point p1.
 void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_params},
                       int level, {_params(d, "float", "jitter_")}, {_params(d, "float", "delta_")},
-                      float value, output Nearest nearest)
+                      float value, color cell_color, float random, output Nearest nearest)
 {{
     if (value >= nth_value(settings.n, nearest))
         return;
@@ -748,10 +748,6 @@ void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_
     float t = (metric_distance(settings, value) - nearest.f1) / settings.smoothness;
     float weight = max(0.0, 1.0 - t);
     weight *= weight;
-    float {_names(d, "unused_")};
-    color cell_color;
-    float random;
-    leaf_hashes_{d}d(settings, {cells}, level, 1, {_names(d, "unused_")}, cell_color, random);
     float size = level_size(level);
 {_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter_{a}) * size;")}
     point position;
@@ -792,13 +788,18 @@ void visit_leaf_{d}d(CellularSettings settings, Query query, Walk walk, {cell_pa
                     int level, output Nearest nearest)
 {{
     float {_names(d, "jitter_")};
-    point_jitter_{d}d(settings, {cells}, level, {_names(d, "jitter_")});
+    color cell_color;
+    float random;
+    // the point's hash, and (Smooth F1's second pass) the colour and random value: one site
+    int smooth_pass = settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1
+        && nearest.pass == 2;
+    leaf_hashes_{d}d(settings, {cells}, level, 0, smooth_pass ? 3 : 1, {_names(d, "jitter_")}, cell_color, random);
     float size = level_size(level);
 {_axes(d, lambda a: f"    float delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
     float value = metric_value_{d}d(settings, {_names(d, "delta_")});
     if (settings.two_pass == TWO_PASS_RADIUS && nearest.pass == 2) {{
         radius_visit_{d}d(settings, query, walk, {cells}, level, {_names(d, "jitter_")},
-                         {_names(d, "delta_")}, value, nearest);
+                         {_names(d, "delta_")}, value, cell_color, random, nearest);
         return;
     }}
     if (value >= nth_value(settings.n, nearest))
