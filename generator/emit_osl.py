@@ -1064,7 +1064,8 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
                   output float distance, output color cell_color, output point position,
                   output float position_w, output float random, output float radius)
 {{
-    if (settings.feature == FEATURE_SMOOTH_F1 && settings.depth == 0
+    // (Smoothness 0: F1, as Blender's node; our second pass is off then too)
+    if (settings.feature == FEATURE_SMOOTH_F1 && settings.depth == 0 && settings.smoothness > 0.0
         && (settings.hash == HASH_BLENDER_5 || settings.hash == HASH_BLENDER_4)) {{
         blender_smooth_f1_{d}d(settings, {_names(d, "coord_")}, distance, cell_color, position, position_w, random);
         radius = 0.0;

@@ -58,6 +58,9 @@ def fractal_combinations() -> list:
                        "Roughness": (0.6, 0.8, 0.4)[i % 3], "Lacunarity": (2.2, 1.7, 3.0)[i % 3],
                        "Normalize": i % 2, "Smoothness": 0.8, "Seed": i % 5})
     combos.append({"Dimensions": 3, "Feature": 0, "Detail": 3.0, "Roughness": 0.0})
+    # Smoothness 0 is F1, under a Blender hash too (its replay divides by the smoothness)
+    combos += [{"Dimensions": d, "Feature": 5, "Smoothness": 0.0, "Hash": h}
+               for d in (1, 3) for h in (0, vocab.HASH.code("BLENDER_5"))]
     combos.append({"Dimensions": 2, "Feature": 6, "Detail": 0.0, "Normalize": 1})
     return [c for c in combos if _supported(c)]
 
