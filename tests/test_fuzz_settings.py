@@ -227,6 +227,11 @@ def _render_node_cases(cases: list) -> tuple[dict, list]:
 def renders():
     drawer = CaseDrawer(SEED)
     node_cases = [drawer.node_case() for _ in range(NODE_CASES)]
+    # Two cases surely link NaN/Inf into Vector and W (the draws alone may bring too few
+    # for test_non_finite_links_reach_the_node to mean anything, e.g. under 4.5).
+    for case, w in zip(node_cases[:2], (math.nan, -math.inf)):
+        case["inputs"]["Vector"] = {"linked": [math.nan, math.inf, -math.inf]}
+        case["inputs"]["W"] = {"linked": w}
     attribute_cases = [drawer.shader_case(typed=False) for _ in range(ATTRIBUTE_CASES)]
     typed_cases = [drawer.shader_case(typed=True) for _ in range(TYPED_SCRIPT_CASES)]
     rng = np.random.default_rng(SEED)
