@@ -228,44 +228,38 @@ def _rot(x, k):
 
 
 @njit(cache=True)
+def _mix_step(x, y, z, k):
+    """One step of lookup3's mix: x -= y; x ^= rot(y, k); y += z."""
+    x = ((x - y) & M32) ^ _rot(y, k)
+    return x, (y + z) & M32
+
+
+@njit(cache=True)
 def _bjmix(a, b, c):
-    a = (a - c) & M32
-    a ^= _rot(c, 4)
-    c = (c + b) & M32
-    b = (b - a) & M32
-    b ^= _rot(a, 6)
-    a = (a + c) & M32
-    c = (c - b) & M32
-    c ^= _rot(b, 8)
-    b = (b + a) & M32
-    a = (a - c) & M32
-    a ^= _rot(c, 16)
-    c = (c + b) & M32
-    b = (b - a) & M32
-    b ^= _rot(a, 19)
-    a = (a + c) & M32
-    c = (c - b) & M32
-    c ^= _rot(b, 4)
-    b = (b + a) & M32
+    a, c = _mix_step(a, c, b, 4)
+    b, a = _mix_step(b, a, c, 6)
+    c, b = _mix_step(c, b, a, 8)
+    a, c = _mix_step(a, c, b, 16)
+    b, a = _mix_step(b, a, c, 19)
+    c, b = _mix_step(c, b, a, 4)
     return a, b, c
 
 
 @njit(cache=True)
+def _final_step(x, y, k):
+    """One step of lookup3's final: x ^= y; x -= rot(y, k)."""
+    return ((x ^ y) - _rot(y, k)) & M32
+
+
+@njit(cache=True)
 def _bjfinal(a, b, c):
-    c ^= b
-    c = (c - _rot(b, 14)) & M32
-    a ^= c
-    a = (a - _rot(c, 11)) & M32
-    b ^= a
-    b = (b - _rot(a, 25)) & M32
-    c ^= b
-    c = (c - _rot(b, 16)) & M32
-    a ^= c
-    a = (a - _rot(c, 4)) & M32
-    b ^= a
-    b = (b - _rot(a, 14)) & M32
-    c ^= b
-    c = (c - _rot(b, 24)) & M32
+    c = _final_step(c, b, 14)
+    a = _final_step(a, c, 11)
+    b = _final_step(b, a, 25)
+    c = _final_step(c, b, 16)
+    a = _final_step(a, c, 4)
+    b = _final_step(b, a, 14)
+    c = _final_step(c, b, 24)
     return c
 
 

@@ -81,6 +81,22 @@ def _level0_cells(P, q, c0, radius, bound):
 
 
 @njit(cache=True)
+def _push_children(stack, stack_levels, top, parent, level, order):
+    """Push the children of cell (parent, level) in ``order`` (the last pushed is popped
+    first), the stack grown when full."""
+    d = stack.shape[1]
+    while top + len(order) > len(stack):
+        stack = np.concatenate((stack, np.empty_like(stack)))
+        stack_levels = np.concatenate((stack_levels, np.empty_like(stack_levels)))
+    for c in order:
+        for k in range(d):
+            stack[top, k] = 2 * parent[k] + ((c >> k) & 1)
+        stack_levels[top] = level + 1
+        top += 1
+    return stack, stack_levels, top
+
+
+@njit(cache=True)
 def _one(P, q, best, best_cells, best_levels):
     d = P.d
     c0 = np.floor(q).astype(np.int64)
@@ -115,19 +131,13 @@ def _one(P, q, best, best_cells, best_levels):
         if box > nearest[P.n - 1] * SLACK:
             continue
         if splits(P, x, level):  # push the children, the nearest last (popped first)
-            while top + (1 << d) > len(stack):
-                stack = np.concatenate((stack, np.empty_like(stack)))
-                stack_levels = np.concatenate((stack_levels, np.empty_like(stack_levels)))
             parent = x.copy()
             for c in range(1 << d):
                 for k in range(d):
                     x[k] = 2 * parent[k] + ((c >> k) & 1)
                 child_boxes[c] = box_value(P, q, x, level + 1)
-            for c in np.argsort(child_boxes)[::-1]:
-                for k in range(d):
-                    stack[top, k] = 2 * parent[k] + ((c >> k) & 1)
-                stack_levels[top] = level + 1
-                top += 1
+            stack, stack_levels, top = _push_children(stack, stack_levels, top, parent, level,
+                                                      np.argsort(child_boxes)[::-1])
             continue
         if count == len(leaves):
             leaves = np.concatenate((leaves, np.empty_like(leaves)))
@@ -204,14 +214,8 @@ def _leaves_within(P, q, bound):
         if box_value(P, q, x, level) > bound * SLACK:
             continue
         if splits(P, x, level):
-            while top + (1 << d) > len(stack):
-                stack = np.concatenate((stack, np.empty_like(stack)))
-                stack_levels = np.concatenate((stack_levels, np.empty_like(stack_levels)))
-            for c in range(1 << d):
-                for k in range(d):
-                    stack[top, k] = 2 * x[k] + ((c >> k) & 1)
-                stack_levels[top] = level + 1
-                top += 1
+            stack, stack_levels, top = _push_children(stack, stack_levels, top, x, level,
+                                                      np.arange(1 << d))
             continue
         if count == len(leaves):
             leaves = np.concatenate((leaves, np.empty_like(leaves)))

@@ -797,11 +797,7 @@ def _blender_distance(P, delta):
             acc += abs(delta[k]) ** P.p
         else:
             acc += delta[k] * delta[k]
-    if P.metric == EUCLIDEAN:
-        return np.sqrt(acc)
-    if P.metric == MINKOWSKI:
-        return acc ** (1.0 / P.p)
-    return acc
+    return _distance(P, acc)
 
 
 @njit(cache=True)

@@ -12,13 +12,11 @@ Called in a fresh bpy process through renders.bpy_process.run_bpy_function.
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import bpy
 import numpy as np
 
-from renders import cycles_scene
 from tests.probe import bpy_side as probe_scene
 from tests.probe.encoding import GROUPS
 
@@ -34,34 +32,25 @@ def _material(name, image, selector_text, voronoi):
         material.use_nodes = True
     nodes, links = material.node_tree.nodes, material.node_tree.links
     nodes.clear()
-    coords = nodes.new("ShaderNodeTexCoord")
-    texture = nodes.new("ShaderNodeTexImage")
-    texture.image = image
-    texture.interpolation = "Closest"
-    texture.extension = "EXTEND"
-    links.new(coords.outputs["Window"], texture.inputs["Vector"])
+    color, alpha = probe_scene.query_sockets(nodes, links, image)
     node = nodes.new("ShaderNodeTexVoronoi")
     node.voronoi_dimensions = voronoi["dimensions"]
     node.feature = voronoi["feature"]
     node.distance = voronoi["distance"]
     for input_name, value in voronoi["inputs"].items():
         _socket(node.inputs, input_name).default_value = value
-    links.new(texture.outputs["Color"], _socket(node.inputs, "Vector"))
-    links.new(texture.outputs["Alpha"], _socket(node.inputs, "W"))
+    links.new(color, _socket(node.inputs, "Vector"))
+    links.new(alpha, _socket(node.inputs, "W"))
     select = probe_scene.script_node(nodes, selector_text)
     links.new(probe_scene.attribute_node(nodes, "cn_group").outputs["Fac"], select.inputs["Group"])
-    links.new(texture.outputs["Color"], select.inputs["VectorIn"])
-    links.new(texture.outputs["Alpha"], select.inputs["WIn"])
+    links.new(color, select.inputs["VectorIn"])
+    links.new(alpha, select.inputs["WIn"])
     for theirs, ours in (("Distance", "Distance"), ("Color", "Color"), ("Position", "Position"),
                          ("W", "OutW")):
         socket = _socket(node.outputs, theirs)
         if socket is not None and socket.enabled:
             links.new(socket, select.inputs[ours])
-    emission = nodes.new("ShaderNodeEmission")
-    emission.inputs["Strength"].default_value = 1.0
-    links.new(select.outputs["Out"], emission.inputs["Color"])
-    output = nodes.new("ShaderNodeOutputMaterial")
-    links.new(emission.outputs["Emission"], output.inputs["Surface"])
+    probe_scene.emit(nodes, links, select.outputs["Out"])
     return material
 
 
@@ -69,18 +58,11 @@ def render(job_dir: str) -> dict:
     job = Path(job_dir)
     spec = json.loads((job / "job.json").read_text())
     lay = spec["layout"]
-    scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"], exact=True)
-    image = probe_scene._float_image("cn_queries", np.load(job / "queries.npy"))
+    scene = probe_scene.tiles_scene(lay)
+    image = probe_scene.float_image("cn_queries", np.load(job / "queries.npy"))
     selector_text = probe_scene.text_datablock("probe_select.osl", spec["selector"])
     materials = [_material(f"voronoi_{i}", image, selector_text, voronoi)
                  for i, voronoi in enumerate(spec["voronoi"])]
     probe_scene.tiles_object(scene, lay, spec["faces"], materials, len(GROUPS))
-    cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
-                              location=(lay["width"] / 2, lay["height"] / 2, 10.0), name="cn_camera")
-    out_path = str(job / "render.exr")
-    cycles_scene.float_exr_output(scene, out_path)
-    start = time.perf_counter()
-    bpy.ops.render.render(write_still=True)
-    seconds = time.perf_counter() - start
-    np.save(job / "render.npy", cycles_scene.read_float_pixels(out_path))
+    seconds = probe_scene.render_tiles(scene, lay, job)
     return {"render_seconds": seconds, "version": list(bpy.app.version[:2])}

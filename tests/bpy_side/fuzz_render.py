@@ -25,11 +25,9 @@ import json
 import math
 import os
 import sys
-import time
 from pathlib import Path
 
 import bpy
-import numpy as np
 
 import addon
 from renders import cycles_scene
@@ -48,21 +46,17 @@ def render_cases(job_dir: str) -> dict:
     job = Path(job_dir)
     cases = json.loads((job / "job.json").read_text())
     lay = layout(len(cases), PIXELS_PER_CASE)
-    scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"],
-                                   exact=True)
+    scene = probe_scene.tiles_scene(lay)
     selector = probe_scene.text_datablock("probe_select.osl", SELECTOR_OSL)
     built = [_case_material(f"fuzz_{i}", case, selector) for i, case in enumerate(cases)]
     faces = {"cn_group": [float(g) for _ in cases for g in range(len(GROUPS))]}
     probe_scene.tiles_object(scene, lay, faces, [material for material, _ in built], len(GROUPS))
-    cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
-                              location=(lay["width"] / 2, lay["height"] / 2, 10.0))
-    exr = str(job / "render.exr")
-    cycles_scene.float_exr_output(scene, exr)
-    start = time.perf_counter()
-    with _output_to(job / PRINTED_DURING_RENDER):
-        bpy.ops.render.render(write_still=True, scene=scene.name)
-    render_seconds = time.perf_counter() - start
-    np.save(job / "render.npy", cycles_scene.read_float_pixels(exr))
+
+    def render():
+        with _output_to(job / PRINTED_DURING_RENDER):
+            bpy.ops.render.render(write_still=True, scene=scene.name)
+
+    render_seconds = probe_scene.render_tiles(scene, lay, job, render=render)
     return {"render_seconds": render_seconds, "layout": lay,
             "typed_read_back": [typed for _, typed in built],
             "printed": (job / PRINTED_DURING_RENDER).read_text(errors="replace")}

@@ -21,30 +21,10 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from renders import cycles_scene
-from tests.probe.bpy_side import attribute_node, script_node, text_datablock, tiles_object
+from tests.probe.bpy_side import (attribute_node, float_image, query_sockets, render_tiles,
+                                  script_node, text_datablock, tiles_object, tiles_scene)
 
 NUMBERS = ("Scale", "Detail", "Roughness", "Lacunarity", "Smoothness", "Exponent", "Randomness")
-
-
-def _float_image(name, texels):
-    height, width, _ = texels.shape
-    image = bpy.data.images.new(name, width, height, alpha=True, float_buffer=True)
-    image.colorspace_settings.name = "Non-Color"
-    image.alpha_mode = "CHANNEL_PACKED"
-    image.pixels.foreach_set(np.ascontiguousarray(texels, dtype=np.float32).ravel())
-    image.pack()
-    return image
-
-
-def _query_sockets(nodes, links, image):
-    coords = nodes.new("ShaderNodeTexCoord")
-    texture = nodes.new("ShaderNodeTexImage")
-    texture.image = image
-    texture.interpolation = "Closest"
-    texture.extension = "EXTEND"
-    links.new(coords.outputs["Window"], texture.inputs["Vector"])
-    return texture.outputs["Color"], texture.outputs["Alpha"]
 
 
 def _socket(sockets, identifier):
@@ -72,7 +52,7 @@ def _family_material(index, family, image, shader_text, selector_text, hash_code
     material = _new_material(f"vp_{index}")
     tree = material.node_tree
     nodes, links = tree.nodes, tree.links
-    vector, w = _query_sockets(nodes, links, image)
+    vector, w = query_sockets(nodes, links, image)
     numbers = {name: attribute_node(nodes, f"vp_{name}").outputs["Fac"] for name in NUMBERS}
 
     voronoi = nodes.new("ShaderNodeTexVoronoi")
@@ -106,30 +86,13 @@ def _family_material(index, family, image, shader_text, selector_text, hash_code
     return material
 
 
-def _scene(lay, name):
-    scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"], exact=True)
-    cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
-                              location=(lay["width"] / 2, lay["height"] / 2, 10.0), name=name)
-    return scene
-
-
-def _render(scene, job, stem):
-    out_path = str(job / f"{stem}.exr")
-    cycles_scene.float_exr_output(scene, out_path)
-    start = time.perf_counter()
-    bpy.ops.render.render(write_still=True)
-    seconds = time.perf_counter() - start
-    np.save(job / f"{stem}.npy", cycles_scene.read_float_pixels(out_path))
-    return seconds
-
-
 def render(job_dir: str) -> dict:
     """Build the scene of job.json (families, faces, layout), render, save render.npy."""
     job = Path(job_dir)
     spec = json.loads((job / "job.json").read_text())
     lay = spec["layout"]
-    scene = _scene(lay, "vp_camera")
-    image = _float_image("vp_queries", np.load(job / "queries.npy"))
+    scene = tiles_scene(lay)
+    image = float_image("vp_queries", np.load(job / "queries.npy"))
     shader_text = text_datablock("cellular_noise.osl", spec["shader"])
     selector_text = text_datablock("vp_select.osl", spec["selector"])
     start = time.perf_counter()
@@ -139,7 +102,7 @@ def render(job_dir: str) -> dict:
     # one material slot per case (several slots may share a family's material)
     materials = [families[f] for f in spec["case_family"]]
     tiles_object(scene, lay, spec["faces"], materials, spec["groups"])
-    seconds = _render(scene, job, "render")
+    seconds = render_tiles(scene, lay, job)
     return {"render_seconds": seconds, "build_seconds": build_seconds,
             "blender": list(bpy.app.version)}
 
@@ -159,16 +122,16 @@ def hashnoise(job_dir: str) -> dict:
     job = Path(job_dir)
     spec = json.loads((job / "job.json").read_text())
     lay = spec["layout"]
-    scene = _scene(lay, "vp_hash_camera")
-    image = _float_image("vp_hash_queries", np.load(job / "queries.npy"))
+    scene = tiles_scene(lay)
+    image = float_image("vp_hash_queries", np.load(job / "queries.npy"))
     material = _new_material("vp_hashnoise")
     nodes, links = material.node_tree.nodes, material.node_tree.links
-    vector, w = _query_sockets(nodes, links, image)
+    vector, w = query_sockets(nodes, links, image)
     node = script_node(nodes, text_datablock("vp_hashnoise.osl", HASHNOISE_OSL))
     links.new(attribute_node(nodes, "cn_group").outputs["Fac"], node.inputs["Group"])
     links.new(vector, node.inputs["Q"])
     links.new(w, node.inputs["QW"])
     _emit(material.node_tree, nodes, links, node.outputs["Out"])
     tiles_object(scene, lay, spec["faces"], [material], spec["groups"])
-    seconds = _render(scene, job, "hashnoise")
+    seconds = render_tiles(scene, lay, job, "hashnoise")
     return {"render_seconds": seconds, "blender": list(bpy.app.version)}

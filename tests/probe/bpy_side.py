@@ -22,8 +22,8 @@ def render(job_dir: str) -> dict:
     job = Path(job_dir)
     spec = json.loads((job / "job.json").read_text())
     lay = spec["layout"]
-    scene = cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"], exact=True)
-    image = _float_image("cn_queries", np.load(job / "queries.npy"))
+    scene = tiles_scene(lay)
+    image = float_image("cn_queries", np.load(job / "queries.npy"))
     shader_text = text_datablock("cellular_noise.osl", spec["shader"])
     selector_text = text_datablock("probe_select.osl", spec["selector"])
     if spec["constant_settings"]:
@@ -32,19 +32,41 @@ def render(job_dir: str) -> dict:
     else:
         materials = [_material("cn_all", image, shader_text, selector_text, None)]
     tiles_object(scene, lay, spec["faces"], materials, len(GROUPS))
-    # One pixel per unit: the camera frames the tiles exactly.
+    return {"render_seconds": render_tiles(scene, lay, job)}
+
+
+def tiles_scene(lay):
+    """An exact-float Cycles scene of the layout's size."""
+    return cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"], exact=True)
+
+
+def render_tiles(scene, lay, job: Path, stem: str = "render", render=None) -> float:
+    """Frame the tiles (one pixel per unit), render to <stem>.exr, save the pixels as
+    <stem>.npy; the render's seconds. ``render``: a callable doing the render instead."""
     cycles_scene.ortho_camera(scene, ortho_scale=max(lay["width"], lay["height"]),
-                              location=(lay["width"] / 2, lay["height"] / 2, 10.0), name="cn_camera")
-    out_path = str(job / "render.exr")
+                              location=(lay["width"] / 2, lay["height"] / 2, 10.0),
+                              name=f"{stem}_camera")
+    out_path = str(job / f"{stem}.exr")
     cycles_scene.float_exr_output(scene, out_path)
     start = time.perf_counter()
-    bpy.ops.render.render(write_still=True)
-    render_seconds = time.perf_counter() - start
-    np.save(job / "render.npy", cycles_scene.read_float_pixels(out_path))
-    return {"render_seconds": render_seconds}
+    (render or (lambda: bpy.ops.render.render(write_still=True, scene=scene.name)))()
+    seconds = time.perf_counter() - start
+    np.save(job / f"{stem}.npy", cycles_scene.read_float_pixels(out_path))
+    return seconds
 
 
-def _float_image(name, texels):
+def query_sockets(nodes, links, image):
+    """The query image read at each pixel: (Color = Vector, Alpha = W) sockets."""
+    coords = nodes.new("ShaderNodeTexCoord")
+    texture = nodes.new("ShaderNodeTexImage")
+    texture.image = image
+    texture.interpolation = "Closest"
+    texture.extension = "EXTEND"
+    links.new(coords.outputs["Window"], texture.inputs["Vector"])
+    return texture.outputs["Color"], texture.outputs["Alpha"]
+
+
+def float_image(name, texels):
     height, width, _ = texels.shape
     image = bpy.data.images.new(name, width, height, alpha=True, float_buffer=True)
     image.colorspace_settings.name = "Non-Color"
@@ -101,14 +123,9 @@ def _material(name, image, shader_text, selector_text, settings):
     tree = material.node_tree
     nodes, links = tree.nodes, tree.links
     nodes.clear()
-    coords = nodes.new("ShaderNodeTexCoord")
-    texture = nodes.new("ShaderNodeTexImage")
-    texture.image = image
-    texture.interpolation = "Closest"
-    texture.extension = "EXTEND"
-    links.new(coords.outputs["Window"], texture.inputs["Vector"])
-    vector = _poisoned(nodes, links, texture.outputs["Color"], "cn_poison_", True)
-    w = _poisoned(nodes, links, texture.outputs["Alpha"], "cn_poison_", False)
+    color, alpha = query_sockets(nodes, links, image)
+    vector = _poisoned(nodes, links, color, "cn_poison_", True)
+    w = _poisoned(nodes, links, alpha, "cn_poison_", False)
     noise = script_node(nodes, shader_text)
     links.new(vector, noise.inputs["Vector"])
     links.new(w, noise.inputs["W"])
@@ -134,12 +151,17 @@ def _material(name, image, shader_text, selector_text, settings):
         else:
             seen.inputs[0].default_value = settings[input_name]
         links.new(seen.outputs[0], select.inputs[input_name])
+    emit(nodes, links, select.outputs["Out"])
+    return material
+
+
+def emit(nodes, links, socket):
+    """socket -> Emission (strength 1) -> Material Output: the colour read back exactly."""
     emission = nodes.new("ShaderNodeEmission")
     emission.inputs["Strength"].default_value = 1.0
-    links.new(select.outputs["Out"], emission.inputs["Color"])
+    links.new(socket, emission.inputs["Color"])
     output = nodes.new("ShaderNodeOutputMaterial")
     links.new(emission.outputs["Emission"], output.inputs["Surface"])
-    return material
 
 
 def tiles_object(scene, lay, faces, materials, groups):
