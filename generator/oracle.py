@@ -97,16 +97,21 @@ def _push_children(stack, stack_levels, top, parent, level, order):
 
 
 @njit(cache=True)
+def _reach(P, bound):
+    """The distance of a metric value (how far from the query the bound reaches)."""
+    if P.metric == EUCLIDEAN:
+        return np.sqrt(bound)
+    if P.metric == MANHATTAN or P.metric == CHEBYSHEV:
+        return bound
+    return bound ** (1.0 / P.p)
+
+
+@njit(cache=True)
 def _one(P, q, best, best_cells, best_levels):
     d = P.d
     c0 = np.floor(q).astype(np.int64)
     bound = _upper_bound(P, q, c0)
-    if P.metric == EUCLIDEAN:
-        reach = np.sqrt(bound)
-    elif P.metric == MANHATTAN or P.metric == CHEBYSHEV:
-        reach = bound
-    else:
-        reach = bound ** (1.0 / P.p)
+    reach = _reach(P, bound)
     cells = _level0_cells(P, q, c0, int(np.floor(reach)) + 2, bound)
     # nearest level-0 cells first, so that the running bound shrinks early
     boxes = np.empty(len(cells))
@@ -193,12 +198,7 @@ def _leaves_within(P, q, bound):
     """Every leaf whose box value from q is <= bound: (cells (k, d), levels (k,))."""
     d = P.d
     c0 = np.floor(q).astype(np.int64)
-    if P.metric == EUCLIDEAN:
-        reach = np.sqrt(bound)
-    elif P.metric == MANHATTAN or P.metric == CHEBYSHEV:
-        reach = bound
-    else:
-        reach = bound ** (1.0 / P.p)
+    reach = _reach(P, bound)
     roots = _level0_cells(P, q, c0, int(np.floor(reach)) + 2, bound)
     stack = roots.copy()
     stack_levels = np.zeros(len(roots), np.int64)

@@ -133,11 +133,8 @@ class Metric:
         return kernels.metric_values(flat, self.code, self.p).reshape(diff.shape[:-1])
 
     def distance(self, value):
-        if self.code == EUCLIDEAN:
-            return np.sqrt(value)
-        if self.code == MINKOWSKI:
-            return value ** (1.0 / self.p)
-        return value
+        value = value if isinstance(value, np.ndarray) else float(value)
+        return _metric_distance(self.code, self.p, value)
 
 
 @dataclass
@@ -157,13 +154,18 @@ class Search:
 # ------------------------------------------------------------- one query, compiled ------
 
 @njit(cache=True)
-def _distance(P, value):
-    """Distance from a metric value."""
-    if P.metric == EUCLIDEAN:
+def _metric_distance(metric, p, value):
+    """Distance from a metric value (squared for Euclidean, sum |x|^p for Minkowski)."""
+    if metric == EUCLIDEAN:
         return np.sqrt(value)
-    if P.metric == MINKOWSKI:
-        return value ** (1.0 / P.p)
+    if metric == MINKOWSKI:
+        return value ** (1.0 / p)
     return value
+
+
+@njit(cache=True)
+def _distance(P, value):
+    return _metric_distance(P.metric, P.p, value)
 
 
 @njit(cache=True)
