@@ -265,24 +265,30 @@ def _feature_one(P, q, feature, smoothness, separation, out_color, out_point):
     if feature == DISTANCE_TO_EDGE:
         x[:d] = best_cells[1]
         kernels.feature_point(P, x, best_levels[1], point)
-        # E <= e_2 <= (d1 + d2) / 2: every point that can matter is within d1 + 2 e_2
+        # A point p_i can only give a bisector nearer than E if d_i < d1 + 2 E. Start from
+        # d1 + 2 e_2 >= d1 + 2 E (e_2 <= (d1 + d2) / 2); when the points found so far do
+        # not bound E that tightly (under a Blender hash p_2 may be skipped as too close
+        # to p1), search again farther, until the reach covers d1 + 2 E.
         reach = 2.0 * f1 + np.sqrt(best[1])
-        leaves, levels = _leaves_within(P, q, reach * reach * (1.0 + 1e-9))
-        edge = np.inf
-        for i in range(len(leaves)):
-            x[:d] = leaves[i]
-            kernels.feature_point(P, x, levels[i], point)
-            gap = 0.0
-            for k in range(d):
-                gap += (point[k] - p1[k]) ** 2
-            if gap <= separation or (levels[i] == best_levels[0]
-                                     and (leaves[i] == best_cells[0]).all()):
-                continue
-            to_point = 0.0
-            for k in range(d):
-                to_point += (point[k] - q[k]) ** 2
-            edge = min(edge, max(to_point - best[0], 0.0) / (2.0 * np.sqrt(gap)))
-        return edge, random, 0.0, tie
+        while True:
+            leaves, levels = _leaves_within(P, q, reach * reach * (1.0 + 1e-9))
+            edge = np.inf
+            for i in range(len(leaves)):
+                x[:d] = leaves[i]
+                kernels.feature_point(P, x, levels[i], point)
+                gap = 0.0
+                for k in range(d):
+                    gap += (point[k] - p1[k]) ** 2
+                if gap <= separation or (levels[i] == best_levels[0]
+                                         and (leaves[i] == best_cells[0]).all()):
+                    continue
+                to_point = 0.0
+                for k in range(d):
+                    to_point += (point[k] - q[k]) ** 2
+                edge = min(edge, max(to_point - best[0], 0.0) / (2.0 * np.sqrt(gap)))
+            if f1 + 2.0 * edge <= reach:
+                return edge, random, 0.0, tie
+            reach = 2.0 * reach if edge == np.inf else f1 + 2.0 * edge
     # Smooth F1
     if smoothness == 0.0:
         return f1, random, 0.0, tie

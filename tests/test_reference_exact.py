@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import generator.kernels as kernels
 import generator.reference as reference
 from addon import vocabulary as vocab
 from generator.oracle import brute_force, brute_force_feature
@@ -272,3 +273,30 @@ def test_compiled_hashes_equal_their_statement_text():
             python = hashes.cell_hash(name, list(cells.T), level, seed, salt)
             for k, expected in enumerate(python):
                 assert np.array_equal(compiled[:, k], expected), (name, d, salt, k)
+
+
+def test_distance_to_edge_when_the_second_point_is_skipped():
+    """Under a Blender hash Distance to Edge skips points within 0.01 of p1 (Blender's
+    rule), so F2's bisector does not bound E: the brute force must search farther. Found by
+    make test-exhaustive (3D, adaptive depth 4, Blender 4 hash, far from the origin): the
+    oracle stopped at d1 + 2 e_2 and missed the nearest bisector the reference found."""
+    s = sanitize(Settings(scale=0.13286860118978863, randomness=1.0, seed=483, dimensions=3,
+                          feature=vocab.FEATURE.code("DISTANCE_TO_EDGE"),
+                          grid=vocab.GRID.code("ADAPTIVE"), max_depth=4,
+                          split_probability=0.8678886358040023,
+                          hash=vocab.HASH.code("BLENDER_4")))
+    q = np.array([[89029.4296875, 59016.5859375, -81456.265625]])
+    f2 = dataclasses.replace(s, feature=vocab.FEATURE.code("F2"))
+    _, cells, levels, _ = brute_force(q, f2)
+    points = []
+    for k in range(2):  # p1 and p2, in level-0 cell units
+        x, point = np.zeros(kernels.MAX_D, np.int64), np.zeros(kernels.MAX_D)
+        x[:3] = cells[0, k]
+        kernels.feature_point(kernels.params(f2, 2), x, levels[0, k], point)
+        points.append(point[:3])
+    separation = float(np.sum((points[1] - points[0]) ** 2))
+    assert separation <= reference.BLENDER_EDGE_SEPARATION, "the case no longer skips p2"
+    truth = brute_force_feature(q, s)
+    found = reference.two_pass(q, s)
+    assert np.isclose(found["distance"][0], truth["distance"][0], rtol=1e-9, atol=1e-12), \
+        (found["distance"][0], truth["distance"][0])
