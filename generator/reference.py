@@ -619,15 +619,7 @@ def octave(q: np.ndarray, s: Settings, *, exact: bool = True, margins: bool = Fa
     if s.feature in TWO_PASS_FEATURES:
         return two_pass(q, s, exact=exact)
     found = search(q, s, exact=exact)
-    metric = Metric(s.metric, s.exponent)
-    dist = metric.distance(found.best)
-    if s.feature == F2_MINUS_F1:
-        distance, slot = dist[:, 1] - dist[:, 0], 0
-    else:
-        distance, slot = dist[:, -1], -1
-    points, color, rand = kernels.leaf_outputs(
-        found.params, np.ascontiguousarray(found.cells[:, slot]),
-        np.ascontiguousarray(found.levels[:, slot]))
+    distance, points, color, rand = _reported(found, s)
     return {"distance": distance, "color": color, "point": points, "random": rand,
             "radius": np.zeros(len(q)), "visits": found.visits}
 
@@ -722,25 +714,31 @@ def fractal(q: np.ndarray, s: Settings, *, exact: bool = True, margins: bool = F
     return out
 
 
-def outputs(found: Search, s: Settings) -> dict:
-    """Shader outputs from the n best of a search."""
-    metric = Metric(s.metric, s.exponent)
-    dist = metric.distance(found.best)
+def _reported(found: Search, s: Settings):
+    """(distance, point in cell units, color, random) of the feature a search reports:
+    F_n's leaf, or F1's for F2-F1."""
+    dist = Metric(s.metric, s.exponent).distance(found.best)
     if s.feature == F2_MINUS_F1:
         distance, slot = dist[:, 1] - dist[:, 0], 0
     else:
         distance, slot = dist[:, -1], -1
-    cells = np.ascontiguousarray(found.cells[:, slot])
-    points, color, rand = kernels.leaf_outputs(found.params, cells,
-                                               np.ascontiguousarray(found.levels[:, slot]))
+    points, color, rand = kernels.leaf_outputs(
+        found.params, np.ascontiguousarray(found.cells[:, slot]),
+        np.ascontiguousarray(found.levels[:, slot]))
+    return distance, points, color, rand
+
+
+def outputs(found: Search, s: Settings) -> dict:
+    """Shader outputs from the n best of a search."""
+    distance, points, color, rand = _reported(found, s)
     point = points * found.params.inv_scale
     d = s.dimensions
-    position = np.zeros((len(cells), 3))
+    position = np.zeros((len(point), 3))
     if d == 1:  # Blender's 1D: the point is on W, Position (0, 0, 0)
         return {"distance": distance, "color": color, "position": position,
                 "w": point[:, 0].copy(), "random": rand}
     position[:, : min(d, 3)] = point[:, : min(d, 3)]
-    w = point[:, 3] if d == 4 else np.zeros(len(cells))
+    w = point[:, 3] if d == 4 else np.zeros(len(point))
     return {"distance": distance, "color": color, "position": position, "w": w,
             "random": rand}
 
