@@ -206,6 +206,34 @@ def test_exhaustive_agreement(batch):
     assert_all_agree(result, record=f"batch-{batch:03d}")
 
 
+# make test-exhaustive's one disagreement (batch 528): the 4th point of octave 3 at a
+# near-tie of F3 and F4 (1.16e-4 apart). The probe had passed Lacunarity 2.2 as 2.2000003
+# (the Attribute node's Fac averages three float32 copies of it), which moves that
+# octave's coordinates by up to 3e-5 cells and brings F3 and F4 within 3e-5 of each other
+# the other way round; the settings now reach the node exactly.
+OCTAVE_NEAR_TIE = {"Dimensions": 4, "Feature": 3, "Grid": 1, "Metric": 1, "Exponent": 1.5,
+                   "Detail": 2.5, "Roughness": 0.6, "Lacunarity": 2.2, "Normalize": 1,
+                   "Smoothness": 0.8, "Seed": 2}
+OCTAVE_NEAR_TIE_QUERY = [[-1.5093193, -0.8117281, -0.5606122, 1.9879568]]
+
+
+def test_the_octave_near_tie_case_is_a_case_of_the_suite():
+    assert OCTAVE_NEAR_TIE in fractal_combinations()
+
+
+@pytest.mark.slow
+def test_octave_near_tie_agrees_with_reference():
+    """The case: its feature points agree with the reference's (the margin of that
+    octave, 1.16e-4, is no tie: no other point is accepted). Its query 4 times: a
+    1-query, 1-combination probe (a 3 x 2 image) reads its pixels misplaced."""
+    queries = np.repeat(np.array(OCTAVE_NEAR_TIE_QUERY, np.float32), 4, axis=0)
+    result = probe([OCTAVE_NEAR_TIE], queries)
+    (comparison,) = compare_all(result, workers=1)
+    assert np.array_equal(comparison.values["Vector"], queries[:, :3])
+    assert (comparison.reference["TieMargin"] > 1e-4).all()
+    assert_all_agree(result, max_tie_fraction=0.0)
+
+
 def hard_combinations() -> list:
     """Randomness 0 and 1, Scale below 1 and a power of two, every dimension and grid."""
     return [{"Dimensions": d, "Grid": g, "Feature": f, "Metric": m, "Randomness": r,

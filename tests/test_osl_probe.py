@@ -103,3 +103,55 @@ def test_probe_distinguishes_per_query_positions(tmp_path):
     for values in result.values:
         assert np.array_equal(values["Vector"], queries[:, :3])
         assert np.array_equal(values["W"], queries[:, 3])
+
+
+COPY_OSL = """
+shader cellular_noise(point Vector = P, float W = 0.0, float Scale = 5.0,
+    float Detail = 0.0, float Roughness = 0.5, float Lacunarity = 2.0, float Smoothness = 1.0,
+    float Randomness = 1.0, float Exponent = 0.5, int Normalize = 0, int Seed = 0, int Dimensions = 3,
+    int Feature = 0, int Metric = 0, int Grid = 0, int MaxDepth = 2,
+    float SplitProbability = 0.5, vector DensityGradient = vector(0.0),
+    float DensityOffset = 1.0, int Hash = 0, int Traversal = 0,
+    output float Distance = 0.0, output color Color = color(0.0),
+    output point Position = point(0.0), output float OutW = 0.0, output float Radius = 0.0,
+    output float Random = 0.0)
+{
+    // each float setting copied to one output: no arithmetic, so any value reads back
+    Distance = Lacunarity;
+    Random = Roughness;
+    Color = color(Detail, Smoothness, Randomness);
+    Position = point(Exponent, SplitProbability, DensityOffset);
+    Radius = Scale;
+}
+"""
+# Float settings that (x + x + x) * 0.33333334 in float32 does not give back: what the
+# Attribute node's Fac makes of a FLOAT attribute (the average of the three channels it
+# fills with it). Lacunarity 2.2 came to the shader as 2.2000003 that way, and moved the
+# 4th octave's coordinates of a 4D query by 3e-5 cells (make test-exhaustive's case).
+NOT_EXACT_IN_THIRDS = {"Lacunarity": 2.2, "Roughness": 0.4, "Detail": 3.7, "Smoothness": 0.8,
+                       "Randomness": 0.1, "Exponent": 1.7, "SplitProbability": 0.2,
+                       "DensityOffset": 0.1, "Scale": 4.4}
+
+
+def test_the_thirds_rule_holds_for_the_test_values():
+    """Each value is one the Attribute node's Fac would change (the test below can fail)."""
+    f = np.float32
+    for name, value in NOT_EXACT_IN_THIRDS.items():
+        x = f(value)
+        assert f(f(f(x + x) + x) * f(1.0 / 3.0)) != x, name
+
+
+@pytest.mark.bpy45
+def test_probe_passes_float_settings_exactly(tmp_path):
+    """Settings from face attributes reach the node as the float32 of the setting."""
+    path = tmp_path / "copy.osl"
+    path.write_text(COPY_OSL)
+    values = probe([NOT_EXACT_IN_THIRDS], QUERIES, shader_path=path).values[0]
+    s = {k: np.float32(v) for k, v in NOT_EXACT_IN_THIRDS.items()}
+    expected = {"Distance": s["Lacunarity"], "Random": s["Roughness"],
+                "Color": [s["Detail"], s["Smoothness"], s["Randomness"]],
+                "Position": [s["Exponent"], s["SplitProbability"], s["DensityOffset"]],
+                "Radius": s["Scale"]}
+    n = len(QUERIES)
+    assert_exact(values, {k: np.asarray(np.broadcast_to(np.float32(v), (n,) + np.shape(v)))
+                          for k, v in expected.items()}, "float settings")

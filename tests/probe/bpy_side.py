@@ -97,6 +97,15 @@ def attribute_node(nodes, name):
     return node
 
 
+def attribute_value(nodes, links, name):
+    """A FLOAT face attribute's value, exactly: the Attribute node fills its colour with
+    three copies of it and its Fac is their average, (x + x + x) * 0.33333334 in float32,
+    which is not x for many x (2.2 becomes 2.2000003); its Vector's X is x."""
+    separate = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(attribute_node(nodes, name).outputs["Vector"], separate.inputs["Vector"])
+    return separate.outputs["X"]
+
+
 def _math(nodes, links, node_type, operation, a, b):
     node = nodes.new(node_type)
     node.operation = operation
@@ -132,8 +141,9 @@ def _material(name, image, shader_text, selector_text, settings):
     for input_name, kind in SETTINGS.items():
         socket = noise.inputs[input_name]
         if settings is None:
-            attr = attribute_node(nodes, f"cn_{input_name}")
-            links.new(attr.outputs["Vector" if kind == "vector" else "Fac"], socket)
+            links.new(attribute_node(nodes, f"cn_{input_name}").outputs["Vector"]
+                      if kind == "vector" else attribute_value(nodes, links, f"cn_{input_name}"),
+                      socket)
         else:
             socket.default_value = settings[input_name]
     select = script_node(nodes, selector_text)
@@ -147,7 +157,7 @@ def _material(name, image, shader_text, selector_text, settings):
         seen.operation = "ADD"
         seen.inputs[1].default_value = 0.0
         if settings is None:
-            links.new(attribute_node(nodes, f"cn_{input_name}").outputs["Fac"], seen.inputs[0])
+            links.new(attribute_value(nodes, links, f"cn_{input_name}"), seen.inputs[0])
         else:
             seen.inputs[0].default_value = settings[input_name]
         links.new(seen.outputs[0], select.inputs[input_name])
