@@ -20,13 +20,15 @@ Templates are Python f-strings throughout; ``_axes`` repeats a line per axis.
 from __future__ import annotations
 
 from . import hashes
+from addon import shader_variants
 from addon import vocabulary as vocab
+from addon.shader_variants import FULL, ShaderVariant
 from addon.vocabulary import COORD_LIMIT, MAX_DEPTH
 
 from .tables import DIMENSIONS, tables
 
-SHADER_NAME = "cellular_noise"
-OSL_FILE = "cellular_noise.osl"
+SHADER_NAME = FULL.shader
+OSL_FILE = FULL.file
 
 AXES = "xyzw"
 OFFSET_BITS = 3  # each canonical offset coordinate + 2, in 3 bits
@@ -609,89 +611,13 @@ void blender_smooth_f1_{d}d(CellularSettings settings, {_params(d, "float", "coo
 """
 
 
-def _dimension_osl(d: int) -> str:
-    nearest_init = NEAREST_INIT
-    T = tables(d)
-    n_children = 1 << d
-    words = _child_words(d)
+def _radius_functions(d: int) -> str:
+    """The fixed-radius pass of Smooth F1 and Distance to Edge, and Blender's Smooth F1."""
     cell_params = _params(d, "int", "cell_")
     cells = _names(d, "cell_")
-    leaf_cells = _axes(d, lambda a: f"query.leaf_{a}", ", ")
-    # a neighbor is tested by its per-axis gap terms: summed, or the largest for Chebyshev
-    gap_terms = [f"gap_term(offset_{a}, query.gap_minus2_{a}, query.gap_minus1_{a}, "
-                 f"query.gap_plus1_{a}, query.gap_plus2_{a})" for a in AXES[:d]]
-    ring_block = " * ".join(["side"] * d)
-    ring_strides = {a: "walk.index" + (f" / {' / '.join(['side'] * i)}" if i else "")
-                    for i, a in enumerate(AXES[:d])}
-    # Chebyshev distance to everything outside the neighborhood (1D: all of -2..2 is in it)
-    outside = ("(2.5 - half_x)" if d == 1 else
-               f"min(1.5 - {_nested('min', [f'half_{a}' for a in AXES[:d]])}, "
-               f"2.5 - {_nested('max', [f'half_{a}' for a in AXES[:d]])})")
     ring_corner = "" if d == 1 else \
         " && !(" + _axes(d, lambda a: f"abs(offset_{a}) == 2", " && ") + ")"
-    if d in REGION_TABLE_DIMENSIONS:
-        optimal_entry = f"region_order_{d}d(query.row + walk.position)"
-        decode = _axes(d, lambda a: f"        int offset_{a} = ({_shifted('entry', OFFSET_BITS * AXES.index(a))} & OFFSET_MASK) - OFFSET_BIAS;")
-        rank_code = _weighted([(f"query.rank_{a}", d ** i) for i, a in enumerate(AXES[:d - 1])]) or "0"
-        sign_bits = _weighted([(f"query.flip_{a}", 1 << i) for i, a in enumerate(AXES[:d])])
-        frame = (f"    int rank_code = {rank_code};\n"
-                 f"    query.row = (rank_code * {1 << d} + {sign_bits}) * NEIGHBORS_{d}D;")
-    else:
-        optimal_entry = f"order_{d}d(walk.position)"
-        decode = _axes(d, lambda a: f"        int offset_{a} = query.sign_{a} * (((entry >> query.shift_{a}) & OFFSET_MASK) - OFFSET_BIAS);")
-        frame = f"""\
-    if (settings.traversal == TRAVERSAL_WORLEY) {{  // Worley's table holds real offsets
-{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS * AXES.index(a)};")}
-{_axes(d, lambda a: f"        query.sign_{a} = 1;")}
-    }} else {{
-{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS} * query.rank_{a};")}
-{_axes(d, lambda a: f"        query.sign_{a} = query.flip_{a} ? -1 : 1;")}
-    }}"""
-    return f"""
-// ---- {d}D ---------------------------------------------------------------------------
-{_metric(d)}{_insert(d)}
-// The hashes of leaf (cell, level), from `first` on: its point's position in the cell
-// ([0, 1) per axis), its colour, its random value. One cell_hash call in a loop: OSL
-// inlines every call, and each holds every hash.
-void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int first, int last,
-                     {_params(d, "output float", "jitter_")}, output color cell_color,
-                     output float random)
-{{
-    for (int k = first; k < last; k++) {{
-        int salt = k == 0 ? SALT_POINT : (k == 1 ? SALT_COLOR : SALT_RANDOM);
-        float fraction_x, fraction_y, fraction_z, fraction_w;
-        cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, salt,
-                           fraction_x, fraction_y, fraction_z, fraction_w);
-        if (k == 0) {{
-{_axes(d, lambda a: f"            jitter_{a} = jitter(settings, fraction_{a});")}
-        }} else if (k == 1)
-            cell_color = color(fraction_x, fraction_y, fraction_z);
-        else
-            random = fraction_x;
-    }}
-}}
-
-// Colour, feature point (cells of the octave), W and random value of leaf (cell, level).
-void leaf_attributes_{d}d(CellularSettings settings, {cell_params}, int level,
-                         {_params(d, "output float", "jitter_")}, output color cell_color,
-                         output point position, output float position_w, output float random)
-{{
-    leaf_hashes_{d}d(settings, {cells}, level, 0, 3, {_names(d, "jitter_")}, cell_color, random);
-    float size = level_size(level);
-{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter_{a}) * size;")}
-    {_position_outputs(d)}
-}}
-
-// Position of the feature point of leaf (cell, level) in its cell, [0, 1) per axis.
-void point_jitter_{d}d(CellularSettings settings, {cell_params}, int level,
-                      {_params(d, "output float", "jitter_")})
-{{
-    float fraction_x, fraction_y, fraction_z, fraction_w;
-    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT,
-                       fraction_x, fraction_y, fraction_z, fraction_w);
-{_axes(d, lambda a: f"    jitter_{a} = jitter(settings, fraction_{a});")}
-}}
-
+    return f"""{_second_pass(d)}
 // The cell at level `target` that holds the feature point of leaf (cell, level), whose
 // point is at `jitter` in it.
 void point_cell_{d}d({cell_params}, int level, {_params(d, "float", "jitter_")}, int target,
@@ -760,7 +686,239 @@ void radius_visit_{d}d(CellularSettings settings, Query query, Walk walk, {cell_
     nearest.random_sum += weight * random;
 }}
 
-{_blender_smooth_f1(d)}
+{_blender_smooth_f1(d)}"""
+
+
+def _second_pass(d: int) -> str:
+    cell_params = _params(d, "int", "cell_")
+    return f"""// Set up the second pass after the n nearest (docs/features.md): keep p1 (leaf (cell,
+// level), its point at jitter in it: the outputs' hashes, computed already), then either a
+// query centred at p1 (N-Sphere Radius: home, local) or a fixed bound (Smooth F1: F1 + s;
+// Distance to Edge: d1 + 2 E, shrinking as E does, from no bound until a point is seen).
+void second_pass_{d}d(CellularSettings settings, Query query, {cell_params}, int level,
+                     {_params(d, "float", "jitter_")}, output Nearest nearest,
+                     {_params(d, "output int", "home_")}, {_params(d, "output float", "local_")})
+{{
+    nearest.pass = 2;
+{_axes(d, lambda a: f"    nearest.p1_cell_{a} = cell_{a};")}
+    nearest.p1_level = level;
+    float size = level_size(level);
+    if (settings.two_pass == TWO_PASS_QUERY) {{
+{_axes(d, lambda a: f"        home_{a} = cell_{a} >> level;")}
+{_axes(d, lambda a: f"        local_{a} = (float(cell_{a} - (home_{a} << level)) + jitter_{a}) * size;")}
+        set_bound(BIG, nearest);
+        nearest.level_0 = -1;
+        nearest.level_1 = -1;
+        return;
+    }}
+{_axes(d, lambda a: f"    nearest.p1_delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
+    if (settings.feature == FEATURE_DISTANCE_TO_EDGE) {{
+        nearest.f1 = sqrt(nearest.value_0);
+        nearest.value_p1 = nearest.value_0;
+        nearest.edge = BIG;
+        set_bound(BIG, nearest);
+    }} else {{  // Smooth F1: p1 (weight 1) joins the sums at the end
+        nearest.f1 = metric_distance(settings, nearest.value_0);
+        set_bound(chebyshev_bound(settings, nearest.f1 + settings.smoothness), nearest);
+    }}
+}}
+
+"""
+
+
+def _cellular_function(d: int, core: bool) -> str:
+    """cellular_{d}d: the query's n nearest points and the outputs (of one octave)."""
+    nearest_init = NEAREST_INIT
+    cells = _names(d, "cell_")
+    if core:
+        return f"""
+void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
+                  output float distance, output color cell_color, output point position,
+                  output float position_w, output float random, output float radius)
+{{
+{_axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));")}
+{_axes(d, lambda a: f"    float local_{a} = coord_{a} - float(home_{a});")}
+    Nearest nearest = {{ {nearest_init} }};
+    Query query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_names(d, "local_")});
+    search_{d}d(settings, query, nearest);
+    // the reported leaf's outputs: slot n - 1 (p1 for F2-F1)
+    int n = settings.feature == FEATURE_F2_F1 ? 1 : settings.n;
+{_axes(d, lambda a: f"    int cell_{a} = n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3));")}
+    int level = n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3));
+    float {_names(d, "jitter_")};
+    leaf_attributes_{d}d(settings, {cells}, level, {_names(d, "jitter_")}, cell_color, position, position_w, random);
+    radius = 0.0;
+    if (settings.feature == FEATURE_F2_F1)
+        distance = metric_distance(settings, nearest.value_1) - metric_distance(settings, nearest.value_0);
+    else
+        distance = metric_distance(settings, nth_value(settings.n, nearest));
+}}
+"""
+    return f"""void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
+                  output float distance, output color cell_color, output point position,
+                  output float position_w, output float random, output float radius)
+{{
+    // (Smoothness 0: F1, as Blender's node; our second pass is off then too)
+    if (settings.feature == FEATURE_SMOOTH_F1 && settings.depth == 0 && settings.smoothness > 0.0
+        && (settings.hash == HASH_BLENDER_5 || settings.hash == HASH_BLENDER_4)) {{
+        blender_smooth_f1_{d}d(settings, {_names(d, "coord_")}, distance, cell_color, position, position_w, random);
+        radius = 0.0;
+        return;
+    }}
+{_axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));")}
+{_axes(d, lambda a: f"    float local_{a} = coord_{a} - float(home_{a});")}
+    Nearest nearest = {{ {nearest_init} }};
+    int {cells}, level;
+    float {_names(d, "jitter_")};
+    // the first pass, then the second (if the feature has one) through the same calls; the
+    // reported leaf's outputs after the first (slot n - 1; p1, slot 0, for a second pass):
+    // one hash site for them and for p1's point (if/else, no code after a break: a
+    // constant TWO_PASS_NONE folds the rest away)
+    while (1) {{
+        Query query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_names(d, "local_")});
+        search_{d}d(settings, query, nearest);
+        if (nearest.pass == 1) {{
+            int n = settings.two_pass != TWO_PASS_NONE || settings.feature == FEATURE_F2_F1 ? 1 : settings.n;
+{_axes(d, lambda a: f"            cell_{a} = n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3));")}
+            level = n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3));
+            leaf_attributes_{d}d(settings, {cells}, level, {_names(d, "jitter_")}, cell_color, position, position_w, random);
+        }}
+        if (settings.two_pass != TWO_PASS_NONE && nearest.pass == 1)
+            second_pass_{d}d(settings, query, {cells}, level, {_names(d, "jitter_")}, nearest,
+                             {_names(d, "home_")}, {_names(d, "local_")});
+        else
+            break;
+    }}
+    radius = 0.0;
+    int n = settings.n;
+    if (settings.two_pass != TWO_PASS_NONE) {{
+        if (settings.feature == FEATURE_DISTANCE_TO_EDGE)
+            distance = nearest.edge;
+        else if (settings.feature == FEATURE_N_SPHERE_RADIUS) {{
+            // the second query's nearest is p1 itself: the next one is the other point
+            int is_p1 = nearest.level_0 == nearest.p1_level && {_axes(d, lambda a: f"nearest.cell_{a}_0 == nearest.p1_cell_{a}", " && ")};
+            radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0) / 2.0;
+            distance = 0.0;
+        }} else
+            distance = nearest.f1 - settings.smoothness / 4.0 * nearest.weight;
+    }} else if (settings.feature == FEATURE_F2_F1) {{
+        distance = metric_distance(settings, nearest.value_1) - metric_distance(settings, nearest.value_0);
+    }} else {{
+        distance = metric_distance(settings, nth_value(n, nearest));
+    }}
+    if (settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1) {{
+        // weighted means: p1 with weight 1, every other point with k(t)
+        float total = nearest.weight + 1.0;
+        cell_color = (nearest.color_sum + cell_color) / total;
+        position = (nearest.position_sum + position) / total;
+        position_w = (nearest.w_sum + position_w) / total;
+        random = (nearest.random_sum + random) / total;
+    }}
+}}
+"""
+
+def _dimension_osl(d: int, core: bool = False) -> str:
+    """The functions of dimension d; `core`: only F1-F4 and F2-F1 (no second pass)."""
+    nearest_init = NEAREST_INIT
+    T = tables(d)
+    n_children = 1 << d
+    words = _child_words(d)
+    cell_params = _params(d, "int", "cell_")
+    cells = _names(d, "cell_")
+    leaf_cells = _axes(d, lambda a: f"query.leaf_{a}", ", ")
+    # a neighbor is tested by its per-axis gap terms: summed, or the largest for Chebyshev
+    gap_terms = [f"gap_term(offset_{a}, query.gap_minus2_{a}, query.gap_minus1_{a}, "
+                 f"query.gap_plus1_{a}, query.gap_plus2_{a})" for a in AXES[:d]]
+    ring_block = " * ".join(["side"] * d)
+    ring_strides = {a: "walk.index" + (f" / {' / '.join(['side'] * i)}" if i else "")
+                    for i, a in enumerate(AXES[:d])}
+    # Chebyshev distance to everything outside the neighborhood (1D: all of -2..2 is in it)
+    outside = ("(2.5 - half_x)" if d == 1 else
+               f"min(1.5 - {_nested('min', [f'half_{a}' for a in AXES[:d]])}, "
+               f"2.5 - {_nested('max', [f'half_{a}' for a in AXES[:d]])})")
+    ring_corner = "" if d == 1 else \
+        " && !(" + _axes(d, lambda a: f"abs(offset_{a}) == 2", " && ") + ")"
+    if core:
+        visit_hashes = (f"    leaf_hashes_{d}d(settings, {cells}, level, 0, 1, {_names(d, 'jitter_')}, "
+                        "cell_color, random);")
+        radius_branch = ""
+    else:
+        visit_hashes = f"""\
+    // the point's hash, and (Smooth F1's second pass) the colour and random value: one site
+    int smooth_pass = settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1
+        && nearest.pass == 2;
+    leaf_hashes_{d}d(settings, {cells}, level, 0, smooth_pass ? 3 : 1, {_names(d, "jitter_")}, cell_color, random);"""
+        radius_branch = f"""\
+    if (settings.two_pass == TWO_PASS_RADIUS && nearest.pass == 2) {{
+        radius_visit_{d}d(settings, query, walk, {cells}, level, {_names(d, "jitter_")},
+                         {_names(d, "delta_")}, value, cell_color, random, nearest);
+        return;
+    }}
+"""
+    if d in REGION_TABLE_DIMENSIONS:
+        optimal_entry = f"region_order_{d}d(query.row + walk.position)"
+        decode = _axes(d, lambda a: f"        int offset_{a} = ({_shifted('entry', OFFSET_BITS * AXES.index(a))} & OFFSET_MASK) - OFFSET_BIAS;")
+        rank_code = _weighted([(f"query.rank_{a}", d ** i) for i, a in enumerate(AXES[:d - 1])]) or "0"
+        sign_bits = _weighted([(f"query.flip_{a}", 1 << i) for i, a in enumerate(AXES[:d])])
+        frame = (f"    int rank_code = {rank_code};\n"
+                 f"    query.row = (rank_code * {1 << d} + {sign_bits}) * NEIGHBORS_{d}D;")
+    else:
+        optimal_entry = f"order_{d}d(walk.position)"
+        decode = _axes(d, lambda a: f"        int offset_{a} = query.sign_{a} * (((entry >> query.shift_{a}) & OFFSET_MASK) - OFFSET_BIAS);")
+        frame = f"""\
+    if (settings.traversal == TRAVERSAL_WORLEY) {{  // Worley's table holds real offsets
+{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS * AXES.index(a)};")}
+{_axes(d, lambda a: f"        query.sign_{a} = 1;")}
+    }} else {{
+{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS} * query.rank_{a};")}
+{_axes(d, lambda a: f"        query.sign_{a} = query.flip_{a} ? -1 : 1;")}
+    }}"""
+    return f"""
+// ---- {d}D ---------------------------------------------------------------------------
+{_metric(d)}{_insert(d)}
+// The hashes of leaf (cell, level), from `first` on: its point's position in the cell
+// ([0, 1) per axis), its colour, its random value. One cell_hash call in a loop: OSL
+// inlines every call, and each holds every hash.
+void leaf_hashes_{d}d(CellularSettings settings, {cell_params}, int level, int first, int last,
+                     {_params(d, "output float", "jitter_")}, output color cell_color,
+                     output float random)
+{{
+    for (int k = first; k < last; k++) {{
+        int salt = k == 0 ? SALT_POINT : (k == 1 ? SALT_COLOR : SALT_RANDOM);
+        float fraction_x, fraction_y, fraction_z, fraction_w;
+        cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, salt,
+                           fraction_x, fraction_y, fraction_z, fraction_w);
+        if (k == 0) {{
+{_axes(d, lambda a: f"            jitter_{a} = jitter(settings, fraction_{a});")}
+        }} else if (k == 1)
+            cell_color = color(fraction_x, fraction_y, fraction_z);
+        else
+            random = fraction_x;
+    }}
+}}
+
+// Colour, feature point (cells of the octave), W and random value of leaf (cell, level).
+void leaf_attributes_{d}d(CellularSettings settings, {cell_params}, int level,
+                         {_params(d, "output float", "jitter_")}, output color cell_color,
+                         output point position, output float position_w, output float random)
+{{
+    leaf_hashes_{d}d(settings, {cells}, level, 0, 3, {_names(d, "jitter_")}, cell_color, random);
+    float size = level_size(level);
+{_axes(d, lambda a: f"    float point_{a} = (float(cell_{a}) + jitter_{a}) * size;")}
+    {_position_outputs(d)}
+}}
+
+// Position of the feature point of leaf (cell, level) in its cell, [0, 1) per axis.
+void point_jitter_{d}d(CellularSettings settings, {cell_params}, int level,
+                      {_params(d, "output float", "jitter_")})
+{{
+    float fraction_x, fraction_y, fraction_z, fraction_w;
+    cell_fractions_{d}d(settings.hash, {cells}, level, settings.seed, SALT_POINT,
+                       fraction_x, fraction_y, fraction_z, fraction_w);
+{_axes(d, lambda a: f"    jitter_{a} = jitter(settings, fraction_{a});")}
+}}
+
+{'' if core else _radius_functions(d)}
 // Metric value of the distance from the query to the box of cell (cell, level).
 float box_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
 {{
@@ -790,19 +948,11 @@ void visit_leaf_{d}d(CellularSettings settings, Query query, Walk walk, {cell_pa
     float {_names(d, "jitter_")};
     color cell_color;
     float random;
-    // the point's hash, and (Smooth F1's second pass) the colour and random value: one site
-    int smooth_pass = settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1
-        && nearest.pass == 2;
-    leaf_hashes_{d}d(settings, {cells}, level, 0, smooth_pass ? 3 : 1, {_names(d, "jitter_")}, cell_color, random);
+{visit_hashes}
     float size = level_size(level);
 {_axes(d, lambda a: f"    float delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
     float value = metric_value_{d}d(settings, {_names(d, "delta_")});
-    if (settings.two_pass == TWO_PASS_RADIUS && nearest.pass == 2) {{
-        radius_visit_{d}d(settings, query, walk, {cells}, level, {_names(d, "jitter_")},
-                         {_names(d, "delta_")}, value, cell_color, random, nearest);
-        return;
-    }}
-    if (value >= nth_value(settings.n, nearest))
+{radius_branch}    if (value >= nth_value(settings.n, nearest))
         return;
     if (settings.depth > 0 && is_nearest_{d}d(settings.n, nearest, {cells}, level))
         return;
@@ -1018,38 +1168,6 @@ Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "
     return query;
 }}
 
-// Set up the second pass after the n nearest (docs/features.md): keep p1 (leaf (cell,
-// level), its point at jitter in it: the outputs' hashes, computed already), then either a
-// query centred at p1 (N-Sphere Radius: home, local) or a fixed bound (Smooth F1: F1 + s;
-// Distance to Edge: d1 + 2 E, shrinking as E does, from no bound until a point is seen).
-void second_pass_{d}d(CellularSettings settings, Query query, {cell_params}, int level,
-                     {_params(d, "float", "jitter_")}, output Nearest nearest,
-                     {_params(d, "output int", "home_")}, {_params(d, "output float", "local_")})
-{{
-    nearest.pass = 2;
-{_axes(d, lambda a: f"    nearest.p1_cell_{a} = cell_{a};")}
-    nearest.p1_level = level;
-    float size = level_size(level);
-    if (settings.two_pass == TWO_PASS_QUERY) {{
-{_axes(d, lambda a: f"        home_{a} = cell_{a} >> level;")}
-{_axes(d, lambda a: f"        local_{a} = (float(cell_{a} - (home_{a} << level)) + jitter_{a}) * size;")}
-        set_bound(BIG, nearest);
-        nearest.level_0 = -1;
-        nearest.level_1 = -1;
-        return;
-    }}
-{_axes(d, lambda a: f"    nearest.p1_delta_{a} = level0_offset(cell_{a}, query.cell_{a}, level, jitter_{a}, size, query.local_{a});")}
-    if (settings.feature == FEATURE_DISTANCE_TO_EDGE) {{
-        nearest.f1 = sqrt(nearest.value_0);
-        nearest.value_p1 = nearest.value_0;
-        nearest.edge = BIG;
-        set_bound(BIG, nearest);
-    }} else {{  // Smooth F1: p1 (weight 1) joins the sums at the end
-        nearest.f1 = metric_distance(settings, nearest.value_0);
-        set_bound(chebyshev_bound(settings, nearest.f1 + settings.smoothness), nearest);
-    }}
-}}
-
 // The n nearest points to the query, or the points of a fixed-radius pass.
 void search_{d}d(CellularSettings settings, Query query, output Nearest nearest)
 {{
@@ -1060,68 +1178,7 @@ void search_{d}d(CellularSettings settings, Query query, output Nearest nearest)
         visit_leaf_{d}d(settings, query, walk, {cells}, level, nearest);
 }}
 
-void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
-                  output float distance, output color cell_color, output point position,
-                  output float position_w, output float random, output float radius)
-{{
-    // (Smoothness 0: F1, as Blender's node; our second pass is off then too)
-    if (settings.feature == FEATURE_SMOOTH_F1 && settings.depth == 0 && settings.smoothness > 0.0
-        && (settings.hash == HASH_BLENDER_5 || settings.hash == HASH_BLENDER_4)) {{
-        blender_smooth_f1_{d}d(settings, {_names(d, "coord_")}, distance, cell_color, position, position_w, random);
-        radius = 0.0;
-        return;
-    }}
-{_axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));")}
-{_axes(d, lambda a: f"    float local_{a} = coord_{a} - float(home_{a});")}
-    Nearest nearest = {{ {nearest_init} }};
-    int {cells}, level;
-    float {_names(d, "jitter_")};
-    // the first pass, then the second (if the feature has one) through the same calls; the
-    // reported leaf's outputs after the first (slot n - 1; p1, slot 0, for a second pass):
-    // one hash site for them and for p1's point (if/else, no code after a break: a
-    // constant TWO_PASS_NONE folds the rest away)
-    while (1) {{
-        Query query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_names(d, "local_")});
-        search_{d}d(settings, query, nearest);
-        if (nearest.pass == 1) {{
-            int n = settings.two_pass != TWO_PASS_NONE || settings.feature == FEATURE_F2_F1 ? 1 : settings.n;
-{_axes(d, lambda a: f"            cell_{a} = n == 1 ? nearest.cell_{a}_0 : (n == 2 ? nearest.cell_{a}_1 : (n == 3 ? nearest.cell_{a}_2 : nearest.cell_{a}_3));")}
-            level = n == 1 ? nearest.level_0 : (n == 2 ? nearest.level_1 : (n == 3 ? nearest.level_2 : nearest.level_3));
-            leaf_attributes_{d}d(settings, {cells}, level, {_names(d, "jitter_")}, cell_color, position, position_w, random);
-        }}
-        if (settings.two_pass != TWO_PASS_NONE && nearest.pass == 1)
-            second_pass_{d}d(settings, query, {cells}, level, {_names(d, "jitter_")}, nearest,
-                             {_names(d, "home_")}, {_names(d, "local_")});
-        else
-            break;
-    }}
-    radius = 0.0;
-    int n = settings.n;
-    if (settings.two_pass != TWO_PASS_NONE) {{
-        if (settings.feature == FEATURE_DISTANCE_TO_EDGE)
-            distance = nearest.edge;
-        else if (settings.feature == FEATURE_N_SPHERE_RADIUS) {{
-            // the second query's nearest is p1 itself: the next one is the other point
-            int is_p1 = nearest.level_0 == nearest.p1_level && {_axes(d, lambda a: f"nearest.cell_{a}_0 == nearest.p1_cell_{a}", " && ")};
-            radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0) / 2.0;
-            distance = 0.0;
-        }} else
-            distance = nearest.f1 - settings.smoothness / 4.0 * nearest.weight;
-    }} else if (settings.feature == FEATURE_F2_F1) {{
-        distance = metric_distance(settings, nearest.value_1) - metric_distance(settings, nearest.value_0);
-    }} else {{
-        distance = metric_distance(settings, nth_value(n, nearest));
-    }}
-    if (settings.two_pass == TWO_PASS_RADIUS && settings.feature == FEATURE_SMOOTH_F1) {{
-        // weighted means: p1 with weight 1, every other point with k(t)
-        float total = nearest.weight + 1.0;
-        cell_color = (nearest.color_sum + cell_color) / total;
-        position = (nearest.position_sum + position) / total;
-        position_w = (nearest.w_sum + position_w) / total;
-        random = (nearest.random_sum + random) / total;
-    }}
-}}
-"""
+{_cellular_function(d, core)}"""
 
 
 # --------------------------------------------------------------------------------------
@@ -1293,7 +1350,89 @@ def _constants() -> str:
                    for name, value, why in defines) + "\n"
 
 
-def _shader() -> str:
+# The octave loop of the shader (Blender's Fractal Voronoi arithmetic); {dispatch}: the call.
+_OCTAVES = '''\
+    for (int octave = 0; octave <= last_octave; octave++) {
+        float coord[4];
+        for (int i = 0; i < 4; i++) {
+            coord[i] = query[i] * octave_scale;
+            coord[i] = isfinite(coord[i]) ? clamp(coord[i], -PLACE_COORD, PLACE_COORD) : 0.0;
+        }
+        float octave_cells = scale * octave_scale;  // the density gradient stays in Vector space
+        settings.inv_scale = octave_cells != 0.0 ? 1.0 / octave_cells : 0.0;
+        float octave_distance, octave_w, octave_random;
+        color octave_color;
+        point octave_position;
+{dispatch}
+        if (zero_input) {  // last_octave is 0 (if/else, no break: a constant folds the rest)
+            total_distance = octave_distance;
+            cell_color = octave_color;
+            position = octave_position;
+            position_w = octave_w;
+            total_random = octave_random;
+            max_amplitude = edge ? max_distance : 1.0;
+            color_amplitude = 1.0;
+        } else {
+            // Blender's position / octave scale (0 where the scale is 0: Lacunarity 0)
+            point scaled_position = octave_scale != 0.0 ? octave_position / octave_scale : point(0.0);
+            float scaled_w = safe_div(octave_w, octave_scale);
+            float scaled_distance = safe_div(octave_distance, octave_scale);
+            float scaled_max = safe_div(max_distance, octave_scale);
+            if (octave <= detail) {
+                if (edge) {
+                    max_amplitude = mix(max_amplitude, scaled_max, amplitude);
+                    total_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
+                } else {
+                    max_amplitude += amplitude;
+                    total_distance += octave_distance * amplitude;
+                }
+                color_amplitude += amplitude;
+                cell_color += octave_color * amplitude;
+                total_random += octave_random * amplitude;
+                position = mix(position, scaled_position, amplitude);
+                position_w = mix(position_w, scaled_w, amplitude);
+                octave_scale *= lacunarity;
+                amplitude *= roughness;
+            } else {
+                float remainder = detail - floor(detail);  // the fractional last octave
+                if (edge) {
+                    float lerp_amplitude = mix(max_amplitude, scaled_max, amplitude);
+                    max_amplitude = mix(max_amplitude, lerp_amplitude, remainder);
+                    float lerp_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
+                    total_distance = mix(total_distance, min(total_distance, lerp_distance), remainder);
+                } else {
+                    max_amplitude = mix(max_amplitude, max_amplitude + amplitude, remainder);
+                    total_distance = mix(total_distance, total_distance + octave_distance * amplitude, remainder);
+                }
+                color_amplitude = mix(color_amplitude, color_amplitude + amplitude, remainder);
+                cell_color = mix(cell_color, cell_color + octave_color * amplitude, remainder);
+                total_random = mix(total_random, total_random + octave_random * amplitude, remainder);
+                position = mix(position, mix(position, scaled_position, amplitude), remainder);
+                position_w = mix(position_w, mix(position_w, scaled_w, amplitude), remainder);
+            }
+        }
+    }
+'''.replace("PLACE_COORD", f"{COORD_LIMIT:.1f}")
+
+
+def _dispatch(dimensions: tuple[int, ...], indent: str, outputs: str) -> str:
+    """The call of cellular_{d}d for the query's dimensions (3D when out of range)."""
+    coords = {1: "coord[3]", 2: "coord[0], coord[1]", 3: "coord[0], coord[1], coord[2]",
+              4: "coord[0], coord[1], coord[2], coord[3]"}
+    call = {d: f"cellular_{d}d(settings, {coords[d]}, {outputs}, Radius);" for d in dimensions}
+    if len(dimensions) == 1:
+        return indent + call[dimensions[0]]
+    comments = {1: "  // W alone, as Blender's 1D"}
+    branches = [d for d in sorted(dimensions) if d != 3]
+    lines = []
+    for k, d in enumerate(branches):
+        lines.append(f"{indent}{'if' if k == 0 else 'else if'} (dims == DIMENSIONS_{d}D){comments.get(d, '')}")
+        lines.append(f"{indent}    {call[d]}")
+    lines += [f"{indent}else", f"{indent}    {call[3]}"]
+    return "\n".join(lines)
+
+
+def _shader(variant: ShaderVariant = FULL) -> str:
     v = {value.parameter: value for value in vocab.VALUE_INPUTS}
     m = vocab.MENU_BY_PARAMETER
     declarations = "\n".join(_parameter_declaration(name) for name in vocab.SHADER_INPUTS)
@@ -1302,8 +1441,25 @@ def _shader() -> str:
         + ("," if k + 1 < len(vocab.OUTPUTS) else ")")
         for k, o in enumerate(vocab.OUTPUTS))
     gradient = v["DensityGradient"]
+    if len(variant.dimensions) == 1:
+        dims_code = f"DIMENSIONS_{variant.dimensions[0]}D;  // this variant's only dimension"
+    else:
+        dims_code = _menu_code(m["Dimensions"]) + ";"
+    octave_outputs = "octave_distance, octave_color, octave_position, octave_w, octave_random"
+    if variant.core:
+        octaves = f"""\
+    // One octave (this variant computes Detail 0 alone), as the full shader's first
+    float coord[4];
+    for (int i = 0; i < 4; i++)
+        coord[i] = isfinite(query[i]) ? clamp(query[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
+    settings.inv_scale = scale != 0.0 ? 1.0 / scale : 0.0;
+{_dispatch(variant.dimensions, "    ", "total_distance, cell_color, position, position_w, total_random")}
+    max_amplitude = 1.0;
+    color_amplitude = 1.0;"""
+    else:
+        octaves = _OCTAVES.replace("{dispatch}", _dispatch(variant.dimensions, "        ", octave_outputs))
     return f"""
-shader {SHADER_NAME}(
+shader {variant.shader}(
 {declarations}
 {outputs}
 {{
@@ -1337,7 +1493,7 @@ shader {SHADER_NAME}(
         ? TWO_PASS_RADIUS : (feature == FEATURE_N_SPHERE_RADIUS ? TWO_PASS_QUERY : TWO_PASS_NONE);
     int blender_hash = settings.hash == HASH_BLENDER_5 || settings.hash == HASH_BLENDER_4;
     settings.edge_separation = blender_hash ? BLENDER_EDGE_SEPARATION : 0.0;
-    int dims = {_menu_code(m["Dimensions"])};
+    int dims = {dims_code}
     if (dims == DIMENSIONS_1D && !(edge || feature == FEATURE_N_SPHERE_RADIUS))
         settings.metric = METRIC_MANHATTAN;  // one axis: every metric is |dx| (Manhattan's value is exact)
     float bound_exponent = settings.metric == METRIC_EUCLIDEAN ? 2.0
@@ -1372,73 +1528,7 @@ shader {SHADER_NAME}(
     point position = point(0.0);
     float position_w = 0.0;
     float total_random = 0.0;
-    for (int octave = 0; octave <= last_octave; octave++) {{
-        float coord[4];
-        for (int i = 0; i < 4; i++) {{
-            coord[i] = query[i] * octave_scale;
-            coord[i] = isfinite(coord[i]) ? clamp(coord[i], -{COORD_LIMIT:.1f}, {COORD_LIMIT:.1f}) : 0.0;
-        }}
-        float octave_cells = scale * octave_scale;  // the density gradient stays in Vector space
-        settings.inv_scale = octave_cells != 0.0 ? 1.0 / octave_cells : 0.0;
-        float octave_distance, octave_w, octave_random;
-        color octave_color;
-        point octave_position;
-        if (dims == DIMENSIONS_1D)  // W alone, as Blender's 1D
-            cellular_1d(settings, coord[3], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
-        else if (dims == DIMENSIONS_2D)
-            cellular_2d(settings, coord[0], coord[1], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
-        else if (dims == DIMENSIONS_4D)
-            cellular_4d(settings, coord[0], coord[1], coord[2], coord[3], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
-        else
-            cellular_3d(settings, coord[0], coord[1], coord[2], octave_distance, octave_color, octave_position, octave_w, octave_random, Radius);
-        if (zero_input) {{  // last_octave is 0 (if/else, no break: a constant folds the rest)
-            total_distance = octave_distance;
-            cell_color = octave_color;
-            position = octave_position;
-            position_w = octave_w;
-            total_random = octave_random;
-            max_amplitude = edge ? max_distance : 1.0;
-            color_amplitude = 1.0;
-        }} else {{
-            // Blender's position / octave scale (0 where the scale is 0: Lacunarity 0)
-            point scaled_position = octave_scale != 0.0 ? octave_position / octave_scale : point(0.0);
-            float scaled_w = safe_div(octave_w, octave_scale);
-            float scaled_distance = safe_div(octave_distance, octave_scale);
-            float scaled_max = safe_div(max_distance, octave_scale);
-            if (octave <= detail) {{
-                if (edge) {{
-                    max_amplitude = mix(max_amplitude, scaled_max, amplitude);
-                    total_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
-                }} else {{
-                    max_amplitude += amplitude;
-                    total_distance += octave_distance * amplitude;
-                }}
-                color_amplitude += amplitude;
-                cell_color += octave_color * amplitude;
-                total_random += octave_random * amplitude;
-                position = mix(position, scaled_position, amplitude);
-                position_w = mix(position_w, scaled_w, amplitude);
-                octave_scale *= lacunarity;
-                amplitude *= roughness;
-            }} else {{
-                float remainder = detail - floor(detail);  // the fractional last octave
-                if (edge) {{
-                    float lerp_amplitude = mix(max_amplitude, scaled_max, amplitude);
-                    max_amplitude = mix(max_amplitude, lerp_amplitude, remainder);
-                    float lerp_distance = mix(total_distance, min(total_distance, scaled_distance), amplitude);
-                    total_distance = mix(total_distance, min(total_distance, lerp_distance), remainder);
-                }} else {{
-                    max_amplitude = mix(max_amplitude, max_amplitude + amplitude, remainder);
-                    total_distance = mix(total_distance, total_distance + octave_distance * amplitude, remainder);
-                }}
-                color_amplitude = mix(color_amplitude, color_amplitude + amplitude, remainder);
-                cell_color = mix(cell_color, cell_color + octave_color * amplitude, remainder);
-                total_random = mix(total_random, total_random + octave_random * amplitude, remainder);
-                position = mix(position, mix(position, scaled_position, amplitude), remainder);
-                position_w = mix(position_w, mix(position_w, scaled_w, amplitude), remainder);
-            }}
-        }}
-    }}
+{octaves}
     if ({_value_code(v["Normalize"])}) {{
         // (safe: Lacunarity 0 with Roughness 1 takes Distance to Edge's amplitude to 0)
         total_distance = safe_div(total_distance, edge ? max_amplitude : max_amplitude * max_distance);
@@ -1461,25 +1551,39 @@ shader {SHADER_NAME}(
 """
 
 
-def header(source_files) -> str:
+def header(source_files, variant: ShaderVariant = FULL) -> str:
+    dims = [d for d in DIMENSIONS if d in variant.dimensions]
+    if variant == FULL:
+        what = "F1-F4 on a uniform or adaptive grid in 1D, 2D, 3D and 4D."
+    else:
+        what = f"{variant.label[len('Cellular Noise '):]}: a variant of {FULL.file}."
     return (
         "// Cellular Noise: fast and adaptive procedural cellular noise (Jonchier, Derouet-Jourdan\n"
-        "// and Salvati, JCGT 2019), F1-F4 on a uniform or adaptive grid in 2D, 3D and 4D.\n"
+        f"// and Salvati, JCGT 2019), {what}\n"
         "//\n"
         "// GENERATED FILE, DO NOT EDIT. Written by `python -m generator` from\n"
         f"// {', '.join(source_files)}.\n"
         "// Self-contained: paste it into a Text datablock and use it in a Script node.\n"
-        f"// Tables: {', '.join(f'{d}D {tables(d).n_regions} regions x {tables(d).n_neighbors} neighbors' for d in DIMENSIONS)}\n"
+        f"// Tables: {', '.join(f'{d}D {tables(d).n_regions} regions x {tables(d).n_neighbors} neighbors' for d in dims)}\n"
         "// (stored as the canonical region's order; other regions by symmetry).\n"
+        + ("" if variant == FULL else
+           "// A variant computes fewer settings (addon/shader_variants.py) and gives the full\n"
+           "// shader's outputs for those: a smaller shader is quicker to optimise and JIT.\n"
+           + ("// Core: F1-F4 and F2-F1 only, one octave (Detail 0).\n" if variant.core else ""))
     )
 
 
 def generate() -> dict[str, str]:
-    """File name -> text of every file in osl/."""
+    """File name -> text of every file in osl/: the full shader and its variants."""
+    return {variant.file: _variant_text(variant) for variant in shader_variants.VARIANTS}
+
+
+def _variant_text(variant: ShaderVariant) -> str:
+    dims = [d for d in EMIT_ORDER if d in variant.dimensions]
     hash_defs = [_hash_function(hdef) for hdef in dict.fromkeys(hashes.HASHES.values())]
     parts = [
-        header(["addon/vocabulary.py", "generator/tables.py", "generator/hashes.py",
-                "generator/emit_osl.py"]),
+        header(["addon/vocabulary.py", "addon/shader_variants.py", "generator/tables.py",
+                "generator/hashes.py", "generator/emit_osl.py"], variant),
         '\n#include "stdosl.h"\n\n',
         _constants(),
         _code_constants(),
@@ -1490,17 +1594,17 @@ def generate() -> dict[str, str]:
         "// callers mask the index.\n",
         "#define perm(index) permutation_table[(index)]\n\n",
         "\n".join(hash_defs), "\n",
-        "\n".join(_cell_hash(d) for d in EMIT_ORDER), "\n",
+        "\n".join(_cell_hash(d) for d in dims), "\n",
         "// Blender 5.x's point hash (hash_int2/3/4_to_vector2/3/4 of its node_hash.h).\n",
         "\n".join(_hash_function(hdef) for hdef in hashes.BLENDER5_HASHES.values()), "\n",
-        "\n".join(_cell_fractions(d) for d in EMIT_ORDER), "\n",
-        "\n".join(_blender_point_color(d) for d in EMIT_ORDER), "\n",
+        "\n".join(_cell_fractions(d) for d in dims), "\n",
+        "\n".join(_blender_point_color(d) for d in dims), "\n",
         SHARED_FUNCTIONS,
         _query_struct(),
     ]
-    for d in EMIT_ORDER:
+    for d in dims:
         parts.append(f"\n// ---- {d}D tables (generator/tables.py) ----------------------------------------\n\n")
         parts.append(_tables_osl(d))
-        parts.append(_dimension_osl(d))
-    parts.append(_shader())
-    return {OSL_FILE: "".join(parts)}
+        parts.append(_dimension_osl(d, variant.core))
+    parts.append(_shader(variant))
+    return "".join(parts)
