@@ -1,25 +1,29 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Building the Cellular Noise group tree: its interface, Menu Switches and internals.
 
-Inside: Group Input -> (Menu Switches on 5.x) -> the main Script node running the shipped
-shader from a Text of the file -> Group Output; the Vector goes through a small helper
-Script node that picks Generated coordinates when nothing is linked
-(docs/design.md#generated-coordinates).
+Inside: Group Input -> (Menu Switches on 5.x) -> one Script node per shader variant
+(addon/shader_variants.py), each running its shipped source from a Text of the file ->
+Math and Mix nodes that pick the variant the instance's settings need -> Group Output. The
+main Script node runs the full shader; it alone feeds the outputs when its Text was edited
+(or a development shader is in use). The Vector goes through a small helper Script node
+that picks Generated coordinates when nothing is linked (docs/design.md#generated-coordinates).
 """
 from __future__ import annotations
 
 import contextlib
+import os
 
 import bpy
 
-from . import shader_source
+from . import shader_source, shader_variants
 from .node_settings import get_settings, set_settings
 from .osl_compiler import ShaderCompileError, compile_script_node, pragma_once_problem
 from .recognise import (ADVANCED_PANEL, COORDINATES_NODE_NAME, COORDINATES_TEXT_NAME, ERROR_KEY,
                         SCRIPT_NODE_NAME, TEXT_HASH_KEY, TEXT_NAME, TREE_NAME, VERSION_KEY,
                         coordinates_node, find_socket, has_menu_sockets, interface_socket,
-                        is_cellular_tree, iter_cellular_nodes, script_node, tree_version)
-from .vocabulary import MENU_SETTINGS, OUTPUTS, VALUE_INPUTS
+                        is_cellular_tree, iter_cellular_nodes, script_node, tree_version,
+                        variant_nodes)
+from .vocabulary import DETAIL, DIMENSIONS, FEATURE, MENU_SETTINGS, OUTPUTS, VALUE_INPUTS
 
 # The helper shader's source, shipped next to this file; its Text in the file is named
 # COORDINATES_TEXT_NAME, as the file itself.
@@ -105,7 +109,18 @@ def out_of_date(tree) -> str:
             return f"its {setting.socket} menu lacked choices"
         if socket.socket_type == "NodeSocketInt" and socket.max_value != setting.max_code:
             return f"its {setting.socket} codes lacked choices"
+    if uses_variants(tree) and len(variant_nodes(tree)) != len(shader_variants.GROUP_VARIANTS):
+        return "it lacked the shader variants"
     return ""
+
+
+def uses_variants(tree) -> bool:
+    """Whether the group runs the shipped shader variants: its main Text is the shipped
+    shader, unedited (an edited Text, or a development shader, runs alone)."""
+    script = script_node(tree)
+    if os.environ.get(shader_source.SHADER_ENV) or script is None or script.script is None:
+        return False
+    return shader_source.text_hash(script.script.as_string()) == shader_source.shipped_hash()
 
 
 def _vocabulary_sockets():
@@ -156,7 +171,7 @@ def build_internals(tree) -> tuple[bool, str]:
     group_in = tree.nodes.new("NodeGroupInput")
     group_in.location = (-700, 0)
     group_out = tree.nodes.new("NodeGroupOutput")
-    group_out.location = (300, 0)
+    group_out.location = (1600, 0)
     script.name = script.label = SCRIPT_NODE_NAME
     script.width = 220
     # Menu Switches first: they give the group's Menu sockets their items, which the
@@ -166,23 +181,124 @@ def build_internals(tree) -> tuple[bool, str]:
     if ok and not coordinates_ok:
         ok, message = False, coordinates_error
     tree[ERROR_KEY] = message
+    variants = []
+    if ok and uses_variants(tree):
+        variants, ok, message = _variant_scripts(tree)
+        tree[ERROR_KEY] = message
     if ok:
-        for value in VALUE_INPUTS:
-            if value.socket != "Vector":
-                tree.links.new(find_socket(group_in.outputs, value.socket), script.inputs[value.parameter])
         # The Vector goes through the coordinates node, which falls back to Generated.
         tree.links.new(find_socket(group_in.outputs, "Vector"), coordinates.inputs["Vector"])
         tree.links.new(generated.outputs["Generated"], coordinates.inputs["Generated"])
-        tree.links.new(coordinates.outputs["Coordinates"], script.inputs["Vector"])
-        for script_input, source in setting_sources.items():
-            tree.links.new(source, script.inputs[script_input])
+        for node in [script] + [node for _variant, node in variants]:
+            _link_inputs(tree, node, group_in, coordinates, setting_sources)
+        if variants:
+            outputs = _chosen_outputs(tree, variants, group_in, setting_sources)
+        else:
+            outputs = {output.parameter: script.outputs[output.parameter] for output in OUTPUTS}
         for output in OUTPUTS:
-            tree.links.new(script.outputs[output.parameter], find_socket(group_out.inputs, output.socket))
+            tree.links.new(outputs[output.parameter], find_socket(group_out.inputs, output.socket))
     for setting in MENU_SETTINGS:
         socket = interface_socket(tree, setting.socket)
         if socket.socket_type == "NodeSocketMenu":
             socket.default_value = setting.choice(setting.default).label
     return ok, message
+
+
+def _link_inputs(tree, script, group_in, coordinates, setting_sources):
+    for value in VALUE_INPUTS:
+        if value.socket != "Vector":
+            tree.links.new(find_socket(group_in.outputs, value.socket), script.inputs[value.parameter])
+    tree.links.new(coordinates.outputs["Coordinates"], script.inputs["Vector"])
+    for script_input, source in setting_sources.items():
+        tree.links.new(source, script.inputs[script_input])
+
+
+def _variant_scripts(tree):
+    """A Script node per group variant, its Text the shipped source; ([(variant, node)],
+    ok, message)."""
+    made = []
+    for row, variant in enumerate(shader_variants.GROUP_VARIANTS):
+        source = shader_source.variant_text(variant)
+        text = bpy.data.texts.get(variant.file) or bpy.data.texts.new(variant.file)
+        if text.as_string().rstrip() != source.rstrip():
+            text.from_string(source)
+        node = tree.nodes.new("ShaderNodeScript")
+        node.name = node.label = variant.label
+        node.location = (0, 900 - 260 * row)
+        node.width = 220
+        node.mode = "INTERNAL"
+        node.script = text
+        ok, message = compile_script_node(node)
+        if not ok:
+            return [], False, f"{variant.file}: {message}"
+        made.append((variant, node))
+    return made, True, ""
+
+
+# ShaderNodeMix data type and (A, B, result) socket indices, per OSL output type
+_MIX_SOCKETS = {"float": ("FLOAT", 2, 3, 0), "point": ("VECTOR", 4, 5, 1), "color": ("RGBA", 6, 7, 2)}
+
+
+def _node_math(tree, operation, a, b, location):
+    node = tree.nodes.new("ShaderNodeMath")
+    node.operation = operation
+    node.location = location
+    for socket, value in zip(node.inputs, (a, b)):
+        if isinstance(value, (int, float)):
+            socket.default_value = value
+        else:
+            tree.links.new(value, socket)
+    return node.outputs[0]
+
+
+def _node_mix(tree, osl_type, factor, a, b, location):
+    """a where factor is 0, b where it is 1 (Cycles folds a constant factor away)."""
+    data_type, a_index, b_index, result = _MIX_SOCKETS[osl_type]
+    node = tree.nodes.new("ShaderNodeMix")
+    node.data_type = data_type
+    node.blend_type = "MIX"
+    node.clamp_factor = False
+    node.clamp_result = False
+    node.location = location
+    tree.links.new(factor, node.inputs[0])
+    tree.links.new(a, node.inputs[a_index])
+    tree.links.new(b, node.inputs[b_index])
+    return node.outputs[result]
+
+
+def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
+    """Per output, the variant's that the settings need (shader_variants.variant_for, as
+    nodes): per dimension core unless a feature beyond F2-F1 or Detail > 0 asks for the
+    dimension's full variant; 3D when Dimensions names no dimension, as the shader."""
+    dims = setting_sources[DIMENSIONS.parameter]
+    feature = setting_sources[FEATURE.parameter]
+    extra_codes = shader_variants.EXTRA_FEATURE_CODES
+    assert list(extra_codes) == list(range(min(extra_codes), max(extra_codes) + 1))
+    x = 500
+    extra_feature = _node_math(tree, "MULTIPLY",
+                               _node_math(tree, "GREATER_THAN", feature, min(extra_codes) - 0.5, (x, -700)),
+                               _node_math(tree, "LESS_THAN", feature, max(extra_codes) + 0.5, (x, -880)),
+                               (x + 180, -760))
+    detail = _node_math(tree, "GREATER_THAN", find_socket(group_in.outputs, DETAIL.socket), 0.0, (x, -1060))
+    extras = _node_math(tree, "MAXIMUM", extra_feature, detail, (x + 360, -880))
+    is_dimension = {d: _node_math(tree, "COMPARE", dims, d, (x, -1240 - 180 * k))
+                    for k, d in enumerate((1, 2, 4))}
+    for k, d in enumerate((1, 2, 4)):
+        is_dimension[d].node.inputs[2].default_value = 0.5  # COMPARE's epsilon
+    by_key = {(v.dimensions[0], v.core): node for v, node in variants}
+    chosen = {}
+    for row, output in enumerate(OUTPUTS):
+        y = 900 - 220 * row
+        per_dimension = {
+            d: _node_mix(tree, output.osl_type, extras, by_key[(d, True)].outputs[output.parameter],
+                         by_key[(d, False)].outputs[output.parameter], (x + 600, y - 40 * d))
+            for d in (1, 2, 3, 4)}
+        result = per_dimension[3]
+        for k, d in enumerate((1, 2, 4)):
+            result = _node_mix(tree, output.osl_type, is_dimension[d], result, per_dimension[d],
+                               (x + 800 + 200 * k, y))
+        chosen[output.parameter] = result
+    return chosen
 
 
 def _coordinates_node(tree, node):

@@ -14,6 +14,7 @@ from functools import lru_cache
 import bpy
 
 from . import shader_source
+from .shader_variants import GROUP_VARIANTS
 
 NODE_LABEL = "Cellular Noise"
 TREE_NAME = "Cellular Noise"
@@ -25,6 +26,7 @@ ADVANCED_PANEL = "Advanced"
 VERSION_KEY = "cellular_noise_version"
 TEXT_HASH_KEY = "cellular_noise_text_hash"
 ERROR_KEY = "cellular_noise_compile_error"
+VARIANT_NODE_NAMES = frozenset(variant.label for variant in GROUP_VARIANTS)
 
 
 def is_cellular_tree(tree) -> bool:
@@ -50,9 +52,17 @@ def newer_version_problem(tree) -> str:
 
 
 def script_node(tree):
-    """The group's main Script node (the one running the shipped shader)."""
+    """The group's main Script node (the one running the full shipped shader)."""
+    node = tree.nodes.get(SCRIPT_NODE_NAME)
+    if node is not None and node.bl_idname == "ShaderNodeScript":
+        return node
     return next((n for n in tree.nodes if n.bl_idname == "ShaderNodeScript"
-                 and n.name != COORDINATES_NODE_NAME), None)
+                 and n.name != COORDINATES_NODE_NAME and n.name not in VARIANT_NODE_NAMES), None)
+
+
+def variant_nodes(tree) -> list:
+    """The group's Script nodes running shader variants (addon/shader_variants.py)."""
+    return [n for n in tree.nodes if n.bl_idname == "ShaderNodeScript" and n.name in VARIANT_NODE_NAMES]
 
 
 def coordinates_node(tree):

@@ -32,6 +32,15 @@ def shader_text() -> str:
         raise FileNotFoundError(f"Cellular Noise: cannot read the shader {path}: {error}") from error
 
 
+def variant_text(variant) -> str:
+    """The shipped OSL source of a shader variant (addon/shader_variants.py)."""
+    path = PACKAGE_ROOT / "osl" / variant.file
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise FileNotFoundError(f"Cellular Noise: cannot read the shader {path}: {error}") from error
+
+
 def text_hash(text: str) -> str:
     """Hash of a shader text that ignores trailing whitespace (Text datablocks add newlines)."""
     return hashlib.sha1(text.rstrip().encode("utf-8")).hexdigest()

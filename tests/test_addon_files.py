@@ -9,11 +9,14 @@ from pathlib import Path
 import pytest
 
 from bpy_runner import REPO, bpy_version, run_bpy_function, run_bpy_functions
+from addon.shader_source import addon_version, version_string
+from addon.shader_variants import GROUP_VARIANTS
 
 pytestmark = [pytest.mark.slow]
 SIDE = "tests.bpy_side.addon_files"
 # Saved by the add-on 1.0.0 (commit 7602bc2) with bpy 5.3: one material, one node.
 MADE_BY_1_0_0 = REPO / "tests" / "data" / "made_by_1_0_0.blend"
+INSTALLED = version_string(addon_version())  # of blender_manifest.toml
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +53,7 @@ def test_saved_file_renders_identically_without_the_addon(farm_files):
 def test_older_or_damaged_file_is_rebuilt_keeping_settings_and_look(opened, variant, logged):
     upgraded = opened[variant]
     assert logged in upgraded["log"]
-    assert upgraded["version"] == "1.0.0" and upgraded["text_is_shipped"]
+    assert upgraded["version"] == INSTALLED and upgraded["text_is_shipped"]
     # 'older' lost its Random output: the upgrade appends it after the outputs it has.
     assert upgraded["outputs"] == ["Distance", "Color", "Position", "W", "Radius", "Random"]
     assert "Smoothness" in upgraded["inputs"]  # 'older' lacked it
@@ -66,9 +69,9 @@ def test_file_from_a_newer_addon_is_left_unchanged(opened):
     newer, restore = opened["newer"], opened["restore_newer"]
     assert "newer" in newer["log"] and "left unchanged" in newer["log"]
     assert newer["version"] == "99.0.0"
-    assert any("newer than the installed 1.0.0" in m for m in newer["problems"])
+    assert any(f"newer than the installed {INSTALLED}" in m for m in newer["problems"])
     assert newer["color_linked"] and newer["settings"]["feature"] == "F2"
-    assert "newer than the installed 1.0.0" in restore["refusal"]
+    assert f"newer than the installed {INSTALLED}" in restore["refusal"]
     assert restore["marker_kept"] and restore["version"] == "99.0.0"
 
 
@@ -83,10 +86,9 @@ def test_file_saved_by_1_0_0_upgrades_and_renders_like_a_new_node():
     nodes and their Texts, rebuilt in place, render as a node made today."""
     assert bpy_version() >= (5, 3), "the file was saved by bpy 5.3"
     r = run_bpy_function(f"{SIDE}:upgrade_saved_file", path=str(MADE_BY_1_0_0), timeout=180)
-    assert r["made_by"] == "1.0.0"
-    # Opening it added the sockets 1.0.0 lacked after its own (links keep their sockets)
-    # and rebuilt its menus with the new choices.
-    assert "rebuilt: it lacked the socket(s) Radius, Detail" in r["log"] or "upgraded from 1.0.0" in r["log"]
+    # Opening it upgraded it: the sockets 1.0.0 lacked added after its own (links keep
+    # their sockets), its menus rebuilt with the new choices, the shader variants added.
+    assert "upgraded from 1.0.0" in r["log"] and r["made_by"] == INSTALLED
     assert r["inputs"][:14] == ["Dimensions", "Feature", "Distance", "Grid", "Vector", "W", "Scale", "Randomness",
                                 "Exponent", "Seed", "Max Depth", "Split Probability", "Density Gradient",
                                 "Density Offset"]
@@ -99,6 +101,9 @@ def test_file_saved_by_1_0_0_upgrades_and_renders_like_a_new_node():
                                  hash="PCG", traversal="OPTIMAL")
     nodes = ["Cellular Noise Coordinates", "Cellular Noise OSL"]
     texts = ["cellular_noise.osl", "cellular_noise_coordinates.osl"]
+    # the two found again and kept; the shader variants (1.1.0) added beside them
+    nodes = sorted(nodes + [v.label for v in GROUP_VARIANTS])
+    texts = sorted(texts + [v.file for v in GROUP_VARIANTS])
     assert r["before"]["script_nodes"] == r["after"]["script_nodes"] == nodes
     assert r["before"]["texts"] == r["after"]["texts"] == texts
     assert r["after"]["script_text"] == "cellular_noise.osl"

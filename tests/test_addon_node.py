@@ -7,6 +7,7 @@ functions run one after the other in one fresh bpy process (a start of bpy costs
 import pytest
 
 from bpy_runner import bpy_version, run_bpy_functions
+from addon.shader_source import addon_version, version_string
 
 pytestmark = pytest.mark.bpy45
 MENU = bpy_version() >= (5, 0)
@@ -74,7 +75,7 @@ def test_nodes_share_one_group_embedding_the_shipped_shader(facts):
     assert r["first"]["dimensions"] == "2D" and r["first"]["distance"] == "EUCLIDEAN"
     assert r["second"]["distance"] == "CHEBYCHEV" and r["second"]["hash"] == "MCG"  # 'chebyshev' too
     assert r["second"]["traversal"] == "WORLEY"
-    assert r["script_mode"] == "INTERNAL" and r["text_is_shipped"] and r["version"] == "1.0.0"
+    assert r["script_mode"] == "INTERNAL" and r["text_is_shipped"] and r["version"] == version_string(addon_version())
 
 
 def test_sidebar_dropdown_writes_the_socket(facts):

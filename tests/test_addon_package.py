@@ -12,7 +12,8 @@ from bpy_runner import REPO, run_bpy_function
 
 pytestmark = pytest.mark.bpy45
 
-SHIPPED = {"__init__.py", "blender_manifest.toml", "osl/cellular_noise.osl", "addon/cellular_noise_coordinates.osl",
+SHIPPED = {"__init__.py", "blender_manifest.toml", "addon/cellular_noise_coordinates.osl",
+           *(f"osl/{p.name}" for p in (REPO / "osl").glob("*.osl")),  # the shader and its variants
            *(f"addon/{p.name}" for p in (REPO / "addon").glob("*.py"))}
 
 
@@ -35,7 +36,8 @@ def test_zip_ships_the_addon_and_shader_only(built_zip):
     with zipfile.ZipFile(built_zip) as archive:
         names = set(archive.namelist())
         assert names == SHIPPED
-        assert archive.read("osl/cellular_noise.osl") == (REPO / "osl" / "cellular_noise.osl").read_bytes()
+        for name in (n for n in SHIPPED if n.startswith("osl/")):
+            assert archive.read(name) == (REPO / name).read_bytes(), name
 
 
 @pytest.mark.slow
