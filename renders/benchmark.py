@@ -63,7 +63,8 @@ def parse_args(argv=None):
                 "scene_compare_rounds"):
         ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
     ap.add_argument("--cellular-osl", type=Path, help="benchmark this Cellular Noise "
-                    "source instead of osl/cellular_noise.osl (for experiments)")
+                    "source for every configuration instead of the variant of osl/ each needs "
+                    "(for experiments)")
     return ap.parse_args(argv)
 
 
@@ -186,13 +187,19 @@ def scenes_available() -> bool:
 
 
 def shader_identity(spec: dict) -> str:
-    """Which Cellular Noise source was measured: its last commit and a content digest."""
-    path = Path(spec.get("cellular_osl") or REPO / "osl" / "cellular_noise.osl")
-    digest = hashlib.sha1(path.read_bytes()).hexdigest()[:10]
-    log = subprocess.run(["git", "log", "-1", "--format=%h", "--", str(path)], cwd=REPO,
+    """Which Cellular Noise sources were measured: their last commit and a content digest
+    (osl/, whose variants each configuration picks as the add-on does, or one file)."""
+    if spec.get("cellular_osl"):
+        paths = [Path(spec["cellular_osl"])]
+    else:
+        paths = sorted((REPO / "osl").glob("*.osl"))
+    digest = hashlib.sha1(b"".join(p.read_bytes() for p in paths)).hexdigest()[:10]
+    names = [str(p) for p in paths]
+    log = subprocess.run(["git", "log", "-1", "--format=%h", "--", *names], cwd=REPO,
                          capture_output=True, text=True).stdout.strip()
-    dirty = subprocess.run(["git", "diff", "--quiet", "--", str(path)], cwd=REPO).returncode
-    return f"{path.name} (last commit {log or '?'}{', modified' if dirty else ''}, sha1 {digest})"
+    dirty = subprocess.run(["git", "diff", "--quiet", "--", *names], cwd=REPO).returncode
+    what = paths[0].name if len(paths) == 1 else "osl/*.osl (the variant each configuration needs)"
+    return f"{what} (last commit {log or '?'}{', modified' if dirty else ''}, sha1 {digest})"
 
 
 def _bpy_version() -> str:

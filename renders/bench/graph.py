@@ -13,12 +13,16 @@ from pathlib import Path
 import bpy
 
 from addon import osl_compiler
+from addon.shader_variants import variant_for
 from renders import cycles_scene
 from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS
 from renders.bench.materialx import genosl_include_dir, worley_source
 
 REPO = Path(__file__).resolve().parents[2]
-SOURCES = {"cellular": REPO / "osl" / "cellular_noise.osl"}  # worker may point it elsewhere
+# The worker may point "cellular" at one file for every configuration (--cellular-osl);
+# by default each configuration runs the shader variant a Cellular Noise node with its
+# settings runs (addon/shader_variants.py), so the benchmark times what artists get.
+SOURCES: dict[str, Path] = {}
 CELLULAR_SETTINGS = CELLULAR_INPUTS
 MATERIALX_SETTINGS = ("Dimensions", "Feature")
 PLANE_SPACING = 10.0
@@ -46,24 +50,34 @@ def script_group(name: str, source: str, settings: tuple[str, ...]):
     return group
 
 
-_GROUPS: dict[str, object] = {}
+_GROUPS: dict = {}  # by kind, or by source file for Cellular Noise
 
 
-def _group(kind: str):
+def cellular_source(inputs: dict) -> Path:
+    """The shader a configuration with these Script-node inputs runs."""
+    if "cellular" in SOURCES:
+        return SOURCES["cellular"]
+    settings = {"dimensions": inputs["Dimensions"], "feature": inputs["Feature"],
+                "detail": inputs.get("Detail", 0.0)}
+    return REPO / "osl" / variant_for(settings).file
+
+
+def _group(kind: str, inputs: dict | None = None):
+    if kind == "cellular":
+        source = cellular_source(inputs)
+        if source not in _GROUPS:
+            _GROUPS[source] = script_group("bench_" + source.stem, source.read_text(), CELLULAR_SETTINGS)
+        return _GROUPS[source]
     if kind not in _GROUPS:
-        if kind == "cellular":
-            _GROUPS[kind] = script_group("bench_cellular", SOURCES["cellular"].read_text(),
-                                         CELLULAR_SETTINGS)
-        else:
-            _GROUPS[kind] = script_group("bench_materialx", worley_source(genosl_include_dir()),
-                                         MATERIALX_SETTINGS)
+        _GROUPS[kind] = script_group("bench_materialx", worley_source(genosl_include_dir()),
+                                     MATERIALX_SETTINGS)
     return _GROUPS[kind]
 
 
 def _group_node(nt, cfg: dict):
     node = nt.nodes.new("ShaderNodeGroup")
-    node.node_tree = _group(cfg["kind"])
     values = cfg.get("inputs") or {"Dimensions": cfg["dims"], "Feature": cfg["feature"]}
+    node.node_tree = _group(cfg["kind"], values)
     for name, value in values.items():
         node.inputs[name].default_value = value
     return node.inputs["Vector"], node.inputs["W"], node.outputs[cfg.get("output", "Distance")]
