@@ -133,11 +133,6 @@ def compare(values: dict, settings: dict, ref: dict | None = None) -> Comparison
         ties = ties | (moved & (ref["TieMargin"] <= DISTANCE_TOLERANCE))
     if s.metric == MINKOWSKI:
         distance_bad = differs(values["Distance"], ref["Distance"], MINKOWSKI_TOLERANCE, True)
-    elif smooth:
-        # F1 - (s/4) sum k(t_i): each point's float32 error enters with weight (1 - t_i)/2,
-        # so the error grows with the points in reach, as the sum's size does (measured:
-        # 1.7e-4 at Distance -3.04, 4D adaptive depth 2, Detail 2.5, Smoothness 0.8)
-        distance_bad = differs(values["Distance"], ref["Distance"], max(tolerance, DISTANCE_TOLERANCE), True)
     else:
         distance_bad = differs(values["Distance"], ref["Distance"], DISTANCE_TOLERANCE, False)
     bad = {"Distance": distance_bad}
