@@ -179,7 +179,8 @@ def describe(spec: dict, blender: str) -> str:
             f"empty shader's (same graph and node count, no noise) of the same process; ratios "
             f"are of net CPU times; compile+JIT = CPU time of the configuration's first render "
             f"minus its second, both tiny (about {C.TINY_PIXELS}² pixels), for all its "
-            f"nodes (so per node instance it is this divided by the node count).")
+            f"nodes (so per node instance it is this divided by the node count), the least "
+            f"of {C.JIT_COPIES} copies of its material.")
 
 
 def scenes_available() -> bool:

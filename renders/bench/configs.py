@@ -29,6 +29,11 @@ DEPTHS = (1, 2, 3)
 TINY_PIXELS = 16
 
 
+# Compile + JIT is measured on this many copies of each configuration's material; the
+# least counts (one measure moved by +-30 % between copies in one process).
+JIT_COPIES = 3
+
+
 def tiny_percentage(resolution: int) -> int:
     return min(100, -(-TINY_PIXELS * 100 // resolution))
 # The shader settings the configurations vary: inputs of the benchmark's node group.

@@ -39,7 +39,7 @@ def rows(configs: list[dict], results: dict, queries_per_node: int) -> list[dict
         res = results[cfg["name"]]
         out.append(dict(cfg, median_s=_median(res["times"], "wall"),
                         cpu_s=_median(res["times"], "cpu"),
-                        compile_s=_median(res["first"], "cpu") - _median(res["warm_tiny"], "cpu"),
+                        compile_s=min(f["cpu"] - w["cpu"] for f, w in zip(res["first"], res["warm_tiny"])),
                         samples=res))
     cpu = {r["name"]: r["cpu_s"] for r in out}
     for row in out:

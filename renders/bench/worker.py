@@ -17,7 +17,7 @@ from pathlib import Path
 import bpy
 
 from renders.bench import graph
-from renders.bench.configs import tiny_percentage
+from renders.bench.configs import JIT_COPIES, tiny_percentage
 
 
 def _log(msg: str) -> None:
@@ -77,6 +77,14 @@ def run(spec: dict) -> dict:
         scene.add(cfg["name"], graph.noise_material(cfg, cfg["nodes"]))
         first, warm = scene.first_renders(cfg["name"])
         results[cfg["name"]] = {"first": [first], "warm_tiny": [warm], "times": []}
+        # compile + JIT again on copies of the material: noise only ever adds time, so
+        # the report takes the least of them
+        for copy in range(1, JIT_COPIES):
+            name = f"{cfg['name']} (copy {copy})"
+            scene.add(name, graph.noise_material(dict(cfg, name=name), cfg["nodes"]))
+            first, warm = scene.first_renders(name)
+            results[cfg["name"]]["first"].append(first)
+            results[cfg["name"]]["warm_tiny"].append(warm)
         _log(f"first render {cfg['name']}: {results[cfg['name']]['first'][0]}")
     for r in range(spec["rounds"]):
         for cfg in _rotated(configs, r):
