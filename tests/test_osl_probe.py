@@ -10,7 +10,8 @@ import pytest
 
 from cycles_probe import probe, settings_of
 
-ECHO_OSL = """
+# The shipped shader's parameters, for the test shaders below that stand in for it.
+SIGNATURE = """
 shader cellular_noise(point Vector = P, float W = 0.0, float Scale = 5.0,
     float Detail = 0.0, float Roughness = 0.5, float Lacunarity = 2.0, float Smoothness = 1.0,
     float Randomness = 1.0, float Exponent = 0.5, int Normalize = 0, int Seed = 0, int Dimensions = 3,
@@ -20,7 +21,9 @@ shader cellular_noise(point Vector = P, float W = 0.0, float Scale = 5.0,
     output float Distance = 0.0, output color Color = color(0.0),
     output point Position = point(0.0), output float OutW = 0.0, output float Radius = 0.0,
     output float Random = 0.0)
-{
+"""
+
+ECHO_OSL = SIGNATURE + """{
     Distance = Scale;
     Color = color(Vector[0], Vector[1], Vector[2]);
     Position = point(Randomness, Exponent, SplitProbability) + DensityGradient * 1000.0;
@@ -105,17 +108,7 @@ def test_probe_distinguishes_per_query_positions(tmp_path):
         assert np.array_equal(values["W"], queries[:, 3])
 
 
-COPY_OSL = """
-shader cellular_noise(point Vector = P, float W = 0.0, float Scale = 5.0,
-    float Detail = 0.0, float Roughness = 0.5, float Lacunarity = 2.0, float Smoothness = 1.0,
-    float Randomness = 1.0, float Exponent = 0.5, int Normalize = 0, int Seed = 0, int Dimensions = 3,
-    int Feature = 0, int Metric = 0, int Grid = 0, int MaxDepth = 2,
-    float SplitProbability = 0.5, vector DensityGradient = vector(0.0),
-    float DensityOffset = 1.0, int Hash = 0, int Traversal = 0,
-    output float Distance = 0.0, output color Color = color(0.0),
-    output point Position = point(0.0), output float OutW = 0.0, output float Radius = 0.0,
-    output float Random = 0.0)
-{
+COPY_OSL = SIGNATURE + """{
     // each float setting copied to one output: no arithmetic, so any value reads back
     Distance = Lacunarity;
     Random = Roughness;

@@ -108,6 +108,8 @@ def test_variant_agrees_with_the_full_shader_and_the_reference(variant):
                                 "detail": c["Detail"]}) for c in combos)
     rng = np.random.default_rng(7 + sv.GROUP_VARIANTS.index(variant))
     queries = rng.uniform(-3.0, 3.0, size=(64, 4)).astype(np.float32)
+    # the same layout in both renders: under a Blender hash, Distance to Edge's Position
+    # is the shading point P, as Blender's
     ours = probe(combos, queries, shader_path=REPO / "osl" / variant.file)
     full = probe(combos, queries, shader_path=REPO / "osl" / sv.FULL.file)
     for k, combo in enumerate(combos):
