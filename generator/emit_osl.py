@@ -461,6 +461,11 @@ struct Walk {{
     int parent_level;
     int order_at;                  // the neighbor's child order (< 0: 0, 1, 2, ...)
     {axes4("int via_{};")}         // the neighbor cell that reached a coarser leaf
+    // The box test of the parent's children, per axis: the metric term of the gap to the
+    // lower (low) and upper (high) half; stale: the parent changed since.
+    int stale;
+    {axes4("float low_{};")}
+    {axes4("float high_{};")}
 }};
 
 float nth_value(int n, Nearest nearest)
@@ -541,6 +546,14 @@ float metric_value_{d}d(CellularSettings settings, {_params(d, "float", "delta_"
     if (settings.metric == METRIC_MINKOWSKI)
         return {terms("pow(abs(delta_{}), settings.exponent)")};
     return {terms("delta_{0} * delta_{0}")};
+}}
+
+// metric_value_{d}d of per-axis terms (metric_term of each delta), summed in its order.
+float combine_terms_{d}d(CellularSettings settings, {_params(d, "float", "term_")})
+{{
+    if (settings.metric == METRIC_CHEBYCHEV)
+        return {_nested("max", [f"term_{a}" for a in AXES[:d]])};
+    return {terms("term_{}")};
 }}
 """
 
@@ -927,6 +940,18 @@ float box_value_{d}d(CellularSettings settings, Query query, {cell_params}, int 
     return metric_value_{d}d(settings, {_axes(d, lambda a: f"max(max(low_{a}, -low_{a} - size), 0.0)", ", ")});
 }}
 
+// The box test terms of the children of the walk's parent (box_value_{d}d's per axis).
+void child_box_terms_{d}d(CellularSettings settings, Query query, output Walk walk)
+{{
+    int level = walk.parent_level + 1;
+    float size = level_size(level);
+{_axes(d, lambda a: f"    float low_{a} = level0_offset(2 * walk.parent_{a}, query.cell_{a}, level, 0.0, size, query.local_{a});")}
+{_axes(d, lambda a: f"    float high_{a} = level0_offset(2 * walk.parent_{a} + 1, query.cell_{a}, level, 0.0, size, query.local_{a});")}
+{_axes(d, lambda a: f"    walk.low_{a} = metric_term(settings, max(max(low_{a}, -low_{a} - size), 0.0));")}
+{_axes(d, lambda a: f"    walk.high_{a} = metric_term(settings, max(max(high_{a}, -high_{a} - size), 0.0));")}
+    walk.stale = 0;
+}}
+
 // Whether cell (cell, level) splits into 2^{d} children.
 int splits_{d}d(CellularSettings settings, {cell_params}, int level)
 {{
@@ -935,9 +960,13 @@ int splits_{d}d(CellularSettings settings, {cell_params}, int level)
     int hash_x, hash_y, hash_z, hash_w;
     cell_hash_{d}d(settings.split_hash, {cells}, level, settings.seed, SALT_SPLIT,
                   hash_x, hash_y, hash_z, hash_w);
-    float size = level_size(level) * settings.inv_scale;
-    vector centre = vector({", ".join([f"(float(cell_{a}) + 0.5) * size" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
-    float density = clamp(settings.density_offset + dot(settings.density_gradient, centre), 0.0, 1.0);
+    // no gradient (OSL folds the test when it is a constant): the centre's term is +-0
+    float density = clamp(settings.density_offset, 0.0, 1.0);
+    if (settings.density_gradient != vector(0.0)) {{
+        float size = level_size(level) * settings.inv_scale;
+        vector centre = vector({", ".join([f"(float(cell_{a}) + 0.5) * size" for a in AXES[:min(d, 3)]] + ["0.0"] * (3 - min(d, 3)))});
+        density = clamp(settings.density_offset + dot(settings.density_gradient, centre), 0.0, 1.0);
+    }}
     return float(hash_x) * UNIT < settings.split_probability * density;
 }}
 
@@ -990,6 +1019,7 @@ int leaf_or_subtree_{d}d(CellularSettings settings, {_params(d, "output int", "c
 {_axes(d, lambda a: f"    walk.parent_{a} = cell_{a};")}
     walk.parent_level = level;
     walk.order_at = order_at;
+    walk.stale = 1;
     return 0;
 }}
 
@@ -1006,14 +1036,19 @@ int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest neare
 {_axes(d, lambda a: f"            walk.parent_{a} = walk.parent_{a} >> 1;")}
             walk.parent_level -= 1;
             walk.top -= 1;
+            walk.stale = 1;
             continue;
         }}
+        if (walk.stale)
+            child_box_terms_{d}d(settings, query, walk);
         walk.stack += 1 << shift;
         int bits = child_bits_{d}d(query, walk.order_at, child_index);
-{_axes(d, lambda a: f"        int child_{a} = 2 * walk.parent_{a} + ({_shifted('bits', AXES.index(a))} & 1);")}
-        int child_level = walk.parent_level + 1;
-        if (box_value_{d}d(settings, query, {_names(d, "child_")}, child_level) >= nth_value(settings.n, nearest))
+{_axes(d, lambda a: f"        int bit_{a} = {_shifted('bits', AXES.index(a))} & 1;")}
+        if (combine_terms_{d}d(settings, {_axes(d, lambda a: f"bit_{a} ? walk.high_{a} : walk.low_{a}", ", ")})
+            >= nth_value(settings.n, nearest))
             continue;
+{_axes(d, lambda a: f"        int child_{a} = 2 * walk.parent_{a} + bit_{a};")}
+        int child_level = walk.parent_level + 1;
         if (!splits_{d}d(settings, {_names(d, "child_")}, child_level)) {{
 {_axes(d, lambda a: f"            cell_{a} = child_{a};")}
             level = child_level;
@@ -1023,6 +1058,7 @@ int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest neare
         walk.stack &= ~({(1 << STACK_BITS) - 1} << ({STACK_BITS} * walk.top));
 {_axes(d, lambda a: f"        walk.parent_{a} = child_{a};")}
         walk.parent_level = child_level;
+        walk.stale = 1;
     }}
     return 0;
 }}
@@ -1171,7 +1207,8 @@ Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "
 // The n nearest points to the query, or the points of a fixed-radius pass.
 void search_{d}d(CellularSettings settings, Query query, output Nearest nearest)
 {{
-    Walk walk = {{ WALK_OWN_LEAF, 0, 0, 0, -1, 0, {", ".join(["0"] * 4)}, 0, -1, {", ".join(["0"] * 4)} }};
+    Walk walk = {{ WALK_OWN_LEAF, 0, 0, 0, -1, 0, {", ".join(["0"] * 4)}, 0, -1, {", ".join(["0"] * 4)}, 1,
+                  {", ".join(["0.0"] * 8)} }};
     int {cells}, level;
     // one visit site: OSL inlines it once (small code, quick to optimise and JIT)
     while (next_leaf_{d}d(settings, query, nearest, walk, {cells}, level))
@@ -1248,6 +1285,16 @@ float chebyshev_bound(CellularSettings settings, float distance)
     if (settings.metric == METRIC_MINKOWSKI)
         return pow(clamped, settings.exponent);
     return clamped;
+}
+
+// One axis' term of metric_value_Nd, from the axis' delta.
+float metric_term(CellularSettings settings, float delta)
+{
+    if (settings.metric == METRIC_MANHATTAN || settings.metric == METRIC_CHEBYCHEV)
+        return abs(delta);
+    if (settings.metric == METRIC_MINKOWSKI)
+        return pow(abs(delta), settings.exponent);
+    return delta * delta;
 }
 
 // One axis' term of a metric value (the Chebyshev "sum" is a max; see its callers).
