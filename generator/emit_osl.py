@@ -1039,8 +1039,15 @@ int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest neare
             walk.stale = 1;
             continue;
         }}
-        if (walk.stale)
+        if (walk.stale) {{
             child_box_terms_{d}d(settings, query, walk);
+            // no child's box is nearer than the parent's (per axis, the nearer half's term)
+            if (combine_terms_{d}d(settings, {_axes(d, lambda a: f"min(walk.low_{a}, walk.high_{a})", ", ")})
+                >= nth_value(settings.n, nearest)) {{
+                walk.stack += ({n_children} - child_index) << shift;  // its children are done
+                continue;
+            }}
+        }}
         walk.stack += 1 << shift;
         int bits = child_bits_{d}d(query, walk.order_at, child_index);
 {_axes(d, lambda a: f"        int bit_{a} = {_shifted('bits', AXES.index(a))} & 1;")}
