@@ -117,3 +117,14 @@ def test_variant_agrees_with_the_full_shader_and_the_reference(variant):
             np.testing.assert_array_equal(ours.values[k][name], values, err_msg=f"{variant.file} {combo} {name}")
     for comparison in compare_all(ours):
         assert not comparison.failing.any(), comparison.example(2)
+
+
+@pytest.mark.bpy45
+def test_an_edited_text_runs_alone_until_the_shader_is_restored():
+    r = run_bpy_function("tests.bpy_side.shader_variants_side:edited_text_runs_alone", timeout=300)
+    n = len(sv.GROUP_VARIANTS)
+    assert r["shipped"]["variant_nodes"] == n and 0.0 <= r["shipped"]["distance"] < 2.0
+    assert r["recompiled"] == [True, ""]
+    assert r["edited"] == {"distance": 4242.0, "variant_nodes": 0}
+    assert r["restored"] == [True, ""]
+    assert r["after_restore"] == r["shipped"]

@@ -66,3 +66,31 @@ def chosen_variants(cases: list) -> list:
     row = pixels.reshape(-1, 3)[:, 0][:size]
     chosen = np.round(row - MARK)
     return [int(k) if abs(v - MARK - k) < 1e-3 else -1 for v, k in zip(row, chosen)]
+
+
+def edited_text_runs_alone() -> dict:
+    """A node's Distance before and after its main Text is edited (to a constant) and
+    recompiled, then after the shipped shader is restored; the variant nodes each time."""
+    addon = register_addon()
+    from addon import group_builder, recognise
+    scene = cycles_scene.configure(cycles_scene.empty_file(), 4, 1, exact=True)
+    plane = cycles_scene.plane(scene)
+    cycles_scene.ortho_camera(scene, location=(0.0, 0.0, 3.0))
+    material, tree, color_in = cycles_scene.emission_material("edited")
+    plane.data.materials.append(material)
+    node = addon.new_node(tree, dimensions="3D", feature="F1")
+    tree.links.new(node.outputs["Distance"], color_in)
+    group = node.node_tree
+
+    def state(name):
+        return {"distance": float(render_pixels(scene, name).reshape(-1, 3)[0, 0]),
+                "variant_nodes": len(recognise.variant_nodes(group))}
+
+    out = {"shipped": state("shipped")}
+    text = recognise.script_node(group).script
+    text.from_string(text.as_string().rstrip()[:-1] + "    Distance = 4242.0;\n}\n")
+    out["recompiled"] = list(group_builder.recompile_tree(group))
+    out["edited"] = state("edited")
+    out["restored"] = list(group_builder.refresh_tree(group))
+    out["after_restore"] = state("restored")
+    return out
