@@ -267,9 +267,9 @@ def _node_mix(tree, osl_type, factor, a, b, location):
 
 
 def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
-    """Per output, the variant's that the settings need (shader_variants.variant_for, as
-    nodes): per dimension core unless a feature beyond F2-F1 or Detail > 0 asks for the
-    dimension's full variant; 3D when Dimensions names no dimension, as the shader."""
+    """Per output, the socket of the variant the settings need (shader_variants.variant_for
+    as nodes): a dimension's core variant unless a feature beyond F2-F1 or Detail > 0 asks
+    for its full one; 3D when Dimensions names no dimension, as the shader does."""
     dims = setting_sources[DIMENSIONS.parameter]
     feature = setting_sources[FEATURE.parameter]
     extra_codes = shader_variants.EXTRA_FEATURE_CODES
@@ -283,8 +283,8 @@ def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
     extras = _node_math(tree, "MAXIMUM", extra_feature, detail, (x + 360, -880))
     is_dimension = {d: _node_math(tree, "COMPARE", dims, d, (x, -1240 - 180 * k))
                     for k, d in enumerate((1, 2, 4))}
-    for k, d in enumerate((1, 2, 4)):
-        is_dimension[d].node.inputs[2].default_value = 0.5  # COMPARE's epsilon
+    for socket in is_dimension.values():
+        socket.node.inputs[2].default_value = 0.5  # COMPARE's epsilon: equal as ints
     by_key = {(v.dimensions[0], v.core): node for v, node in variants}
     chosen = {}
     for row, output in enumerate(OUTPUTS):
