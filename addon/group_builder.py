@@ -281,20 +281,22 @@ def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
                                (x + 180, -760))
     detail = _node_math(tree, "GREATER_THAN", find_socket(group_in.outputs, DETAIL.socket), 0.0, (x, -1060))
     extras = _node_math(tree, "MAXIMUM", extra_feature, detail, (x + 360, -880))
+    by_key = {(v.dimensions[0], v.core): node for v, node in variants}
+    default = DIMENSIONS.default_code  # also what a code naming no dimension means
+    others = sorted({d for d, _core in by_key} - {default})
     is_dimension = {d: _node_math(tree, "COMPARE", dims, d, (x, -1240 - 180 * k))
-                    for k, d in enumerate((1, 2, 4))}
+                    for k, d in enumerate(others)}
     for socket in is_dimension.values():
         socket.node.inputs[2].default_value = 0.5  # COMPARE's epsilon: equal as ints
-    by_key = {(v.dimensions[0], v.core): node for v, node in variants}
     chosen = {}
     for row, output in enumerate(OUTPUTS):
         y = 900 - 220 * row
         per_dimension = {
             d: _node_mix(tree, output.osl_type, extras, by_key[(d, True)].outputs[output.parameter],
                          by_key[(d, False)].outputs[output.parameter], (x + 600, y - 40 * d))
-            for d in (1, 2, 3, 4)}
-        result = per_dimension[3]
-        for k, d in enumerate((1, 2, 4)):
+            for d in [default] + others}
+        result = per_dimension[default]
+        for k, d in enumerate(others):
             result = _node_mix(tree, output.osl_type, is_dimension[d], result, per_dimension[d],
                                (x + 800 + 200 * k, y))
         chosen[output.parameter] = result

@@ -25,16 +25,15 @@ def shader_path() -> Path:
 
 def shader_text() -> str:
     """The shipped OSL source, read fresh each time (the generator may rewrite it)."""
-    path = shader_path()
-    try:
-        return path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise FileNotFoundError(f"Cellular Noise: cannot read the shader {path}: {error}") from error
+    return _read_shader(shader_path())
 
 
 def variant_text(variant) -> str:
     """The shipped OSL source of a shader variant (addon/shader_variants.py)."""
-    path = PACKAGE_ROOT / "osl" / variant.file
+    return _read_shader(PACKAGE_ROOT / "osl" / variant.file)
+
+
+def _read_shader(path: Path) -> str:
     try:
         return path.read_text(encoding="utf-8")
     except OSError as error:

@@ -50,7 +50,8 @@ def _code(menu, value) -> int:
 
 def needs_extras(settings: dict) -> bool:
     """Whether `settings` need more than a core variant: a feature beyond F1-F4 and F2-F1,
-    or octaves (Detail above 0; a NaN or infinite Detail is 0 to the shader)."""
+    or octaves (Detail above 0; a NaN Detail is 0, an infinite one takes the full variant,
+    which gives the same as the core there)."""
     feature = vocab.FEATURE.sanitize(_code(vocab.FEATURE, settings.get("feature", "F1")))
     detail = float(settings.get("detail", vocab.DETAIL.default))
     return vocab.FEATURE.by_code(feature).identifier not in CORE_FEATURES or detail > 0.0
