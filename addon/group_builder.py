@@ -266,10 +266,38 @@ def _node_mix(tree, osl_type, factor, a, b, location):
     return node.outputs[result]
 
 
+def _kind(variant) -> str:
+    return "uniform" if variant.uniform else ("core" if variant.core else "full")
+
+
+def _equals(tree, socket, code, location):
+    """1 where the socket's value is `code` (as ints), else 0."""
+    equal = _node_math(tree, "COMPARE", socket, code, location)
+    equal.node.inputs[2].default_value = 0.5  # COMPARE's epsilon: equal as ints
+    return equal
+
+
+def _takes_uniform(tree, setting_sources, location):
+    """shader_variants.takes_uniform as nodes: 1 where every menu's code is one it allows."""
+    x, y = location
+    result = None
+    for row, (menu, allowed) in enumerate(shader_variants.UNIFORM_CHOICES):
+        any_of = None
+        for k, identifier in enumerate(allowed):
+            equal = _equals(tree, setting_sources[menu.parameter], menu.code(identifier),
+                            (x + 180 * k, y - 180 * row))
+            any_of = equal if any_of is None else _node_math(tree, "MAXIMUM", any_of, equal,
+                                                             (x + 180 * k + 90, y - 180 * row))
+        result = any_of if result is None else _node_math(tree, "MULTIPLY", result, any_of,
+                                                          (x + 720, y - 180 * row))
+    return result
+
+
 def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
     """Per output, the socket of the variant the settings need (shader_variants.variant_for
     as nodes): a dimension's core variant unless a feature beyond F2-F1 or Detail > 0 asks
-    for its full one; 3D when Dimensions names no dimension, as the shader does."""
+    for its full one, and its uniform one where takes_uniform; 3D when Dimensions names no
+    dimension, as the shader does."""
     dims = setting_sources[DIMENSIONS.parameter]
     feature = setting_sources[FEATURE.parameter]
     extra_codes = shader_variants.EXTRA_FEATURE_CODES
@@ -281,19 +309,27 @@ def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
                                (x + 180, -760))
     detail = _node_math(tree, "GREATER_THAN", find_socket(group_in.outputs, DETAIL.socket), 0.0, (x, -1060))
     extras = _node_math(tree, "MAXIMUM", extra_feature, detail, (x + 360, -880))
-    by_key = {(v.dimensions[0], v.core): node for v, node in variants}
+    by_key = {(v.dimensions[0], _kind(v)): node for v, node in variants}
     default = DIMENSIONS.default_code  # also what a code naming no dimension means
-    others = sorted({d for d, _core in by_key} - {default})
-    is_dimension = {d: _node_math(tree, "COMPARE", dims, d, (x, -1240 - 180 * k))
-                    for k, d in enumerate(others)}
-    for socket in is_dimension.values():
-        socket.node.inputs[2].default_value = 0.5  # COMPARE's epsilon: equal as ints
+    others = sorted({d for d, _kind_ in by_key} - {default})
+    is_dimension = {d: _equals(tree, dims, d, (x, -1240 - 180 * k)) for k, d in enumerate(others)}
+    uniform = _takes_uniform(tree, setting_sources, (x, -2000))
     chosen = {}
     for row, output in enumerate(OUTPUTS):
         y = 900 - 220 * row
+
+        def variant_output(d, kind):
+            return by_key[(d, kind)].outputs[output.parameter]
+
+        def core_or_uniform(d):
+            if (d, "uniform") not in by_key:
+                return variant_output(d, "core")
+            return _node_mix(tree, output.osl_type, uniform, variant_output(d, "core"),
+                             variant_output(d, "uniform"), (x + 400, y - 40 * d))
+
         per_dimension = {
-            d: _node_mix(tree, output.osl_type, extras, by_key[(d, True)].outputs[output.parameter],
-                         by_key[(d, False)].outputs[output.parameter], (x + 600, y - 40 * d))
+            d: _node_mix(tree, output.osl_type, extras, core_or_uniform(d), variant_output(d, "full"),
+                         (x + 600, y - 40 * d))
             for d in [default] + others}
         result = per_dimension[default]
         for k, d in enumerate(others):

@@ -340,7 +340,8 @@ float pcg_random_{d}d({_params(d, "int", "cell_")}, int level, int seed)
 # per-dimension tables and traversal
 
 
-def _tables_osl(d: int) -> str:
+def _tables_osl(d: int, uniform: bool = False) -> str:
+    """The order tables; `uniform`: the optimal order's only (no Worley's, no children)."""
     T = tables(d)
     canonical = T.canonical_order
     order = [_pack_offset(T.neighbors[n]) | (int(n) << NEIGHBOR_ID_SHIFT)
@@ -358,8 +359,11 @@ def _tables_osl(d: int) -> str:
             "// neighbor id << NEIGHBOR_ID_SHIFT | PRIMARY_FLAG. Read instead of order_Nd: no\n"
             "// symmetry decode per visit.\n",
             _table("int", f"region_order_{d}d", _region_rows(d))]
+    title = f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n"
+    if uniform:
+        return "".join([title, *optimal])
     return "".join([
-        f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n",
+        title,
         *optimal,
         "// Worley's fixed order: real offsets, packed as above.\n",
         _table("int", f"worley_order_{d}d", worley),
@@ -830,8 +834,10 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
 }}
 """
 
-def _dimension_osl(d: int, core: bool = False) -> str:
-    """The functions of dimension d; `core`: only F1-F4 and F2-F1 (no second pass)."""
+def _dimension_osl(d: int, core: bool = False, uniform: bool = False) -> str:
+    """The functions of dimension d; `core`: only F1-F4 and F2-F1 (no second pass);
+    `uniform` (with core): the uniform grid in the optimal order, without the exactness
+    rings (for the settings of shader_variants.rings_unneeded only)."""
     nearest_init = NEAREST_INIT
     T = tables(d)
     n_children = 1 << d
@@ -878,15 +884,55 @@ def _dimension_osl(d: int, core: bool = False) -> str:
     else:
         optimal_entry = f"order_{d}d(walk.position)"
         decode = _axes(d, lambda a: f"        int offset_{a} = query.sign_{a} * (((entry >> query.shift_{a}) & OFFSET_MASK) - OFFSET_BIAS);")
-        frame = f"""\
+        optimal_frame = "\n".join([
+            _axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS} * query.rank_{a};"),
+            _axes(d, lambda a: f"        query.sign_{a} = query.flip_{a} ? -1 : 1;")])
+        frame = optimal_frame.replace("\n        ", "\n    ")[4:] if uniform else f"""\
     if (settings.traversal == TRAVERSAL_WORLEY) {{  // Worley's table holds real offsets
 {_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS * AXES.index(a)};")}
 {_axes(d, lambda a: f"        query.sign_{a} = 1;")}
     }} else {{
-{_axes(d, lambda a: f"        query.shift_{a} = {OFFSET_BITS} * query.rank_{a};")}
-{_axes(d, lambda a: f"        query.sign_{a} = query.flip_{a} ? -1 : 1;")}
+{optimal_frame}
     }}"""
-    return f"""
+    coarse_leaf_test = f"""\
+    if (settings.depth > 0 && is_nearest_{d}d(settings.n, nearest, {cells}, level))
+        return;
+"""
+    leaf_descent = f"""\
+    while (level < settings.depth && splits_{d}d(settings, {leaf_cells}, level)) {{
+        level += 1;
+{_axes(d, lambda a: f"        query.leaf_{a} = (cell_{a} << level) + int(floor(local_{a} * float(1 << level)));")}
+    }}
+"""
+    walk_uniform = f"""// The next cell to visit (uniform grid, optimal order): the own cell, then the radius-2
+// neighborhood until F_n is within the next primary neighbor's threshold. No exactness
+// rings: for this variant's settings F_n never exceeds the distance to the cells outside
+// the neighborhood (shader_variants.rings_unneeded). 0 when done.
+int next_leaf_{d}d(CellularSettings settings, Query query, Nearest nearest, output Walk walk,
+                  {_params(d, "output int", "cell_")}, output int level)
+{{
+    level = 0;
+    if (walk.phase == WALK_OWN_LEAF) {{
+        walk.phase = WALK_NEIGHBORHOOD;
+{_axes(d, lambda a: f"        cell_{a} = query.leaf_{a};")}
+        return 1;
+    }}
+    if (walk.position >= NEIGHBORS_{d}D)
+        return 0;
+    int entry = {optimal_entry};
+    walk.position += 1;
+{decode.replace(chr(10) + "        ", chr(10) + "    ")[4:]}
+    if ((entry & PRIMARY_FLAG)
+        && nth_value(settings.n, nearest) <= neighbor_gap_{d}d(settings, query, {_names(d, "offset_")})) {{
+        walk.position = NEIGHBORS_{d}D;  // no later neighbor can be nearer
+        return 0;
+    }}
+{_axes(d, lambda a: f"    cell_{a} = query.leaf_{a} + offset_{a};")}
+    return 1;
+}}
+
+"""
+    common = f"""
 // ---- {d}D ---------------------------------------------------------------------------
 {_metric(d)}{_insert(d)}
 // The hashes of leaf (cell, level), from `first` on: its point's position in the cell
@@ -931,8 +977,8 @@ void point_jitter_{d}d(CellularSettings settings, {cell_params}, int level,
 {_axes(d, lambda a: f"    jitter_{a} = jitter(settings, fraction_{a});")}
 }}
 
-{'' if core else _radius_functions(d)}
-// Metric value of the distance from the query to the box of cell (cell, level).
+{'' if core else _radius_functions(d)}"""
+    adaptive_tests = f"""// Metric value of the distance from the query to the box of cell (cell, level).
 float box_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
 {{
     float size = level_size(level);
@@ -970,7 +1016,8 @@ int splits_{d}d(CellularSettings settings, {cell_params}, int level)
     return float(hash_x) * UNIT < settings.split_probability * density;
 }}
 
-// Consider the point of leaf (cell, level).
+"""
+    visit = f"""// Consider the point of leaf (cell, level).
 void visit_leaf_{d}d(CellularSettings settings, Query query, Walk walk, {cell_params},
                     int level, output Nearest nearest)
 {{
@@ -983,12 +1030,11 @@ void visit_leaf_{d}d(CellularSettings settings, Query query, Walk walk, {cell_pa
     float value = metric_value_{d}d(settings, {_names(d, "delta_")});
 {radius_branch}    if (value >= nth_value(settings.n, nearest))
         return;
-    if (settings.depth > 0 && is_nearest_{d}d(settings.n, nearest, {cells}, level))
-        return;
-    insert_{d}d(settings.n, value, {cells}, level, nearest);
+{"" if uniform else coarse_leaf_test}    insert_{d}d(settings.n, value, {cells}, level, nearest);
 }}
 
-// Child child_index of a neighbor in visiting order, as real bits (bit a: upper half along axis a):
+"""
+    subtrees = f"""// Child child_index of a neighbor in visiting order, as real bits (bit a: upper half along axis a):
 // the neighbor's canonical depth order mapped by the query's symmetry, or the index itself
 // (order_at < 0: Worley's order and the rings).
 int child_bits_{d}d(Query query, int order_at, int child_index)
@@ -1070,7 +1116,8 @@ int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest neare
     return 0;
 }}
 
-// Metric value of the gap from the query to the neighbor at offset: Worley's test, and
+"""
+    gap = f"""// Metric value of the gap from the query to the neighbor at offset: Worley's test, and
 // for a primary neighbor the optimal order's threshold (the paper's equation 3).
 float neighbor_gap_{d}d(CellularSettings settings, Query query, {_params(d, "int", "offset_")})
 {{
@@ -1079,7 +1126,8 @@ float neighbor_gap_{d}d(CellularSettings settings, Query query, {_params(d, "int
     return {" + ".join(gap_terms)};
 }}
 
-// The next neighbor of the radius-2 neighborhood to visit, in the optimal order (stop
+"""
+    walk_general = f"""// The next neighbor of the radius-2 neighborhood to visit, in the optimal order (stop
 // before a primary neighbor once F_n is within its threshold) or in Worley's order
 // (skip a neighbor once F_n is within its gap). 0 when the neighborhood is done.
 int next_neighbor_{d}d(CellularSettings settings, Query query, Nearest nearest,
@@ -1181,7 +1229,8 @@ int next_leaf_{d}d(CellularSettings settings, Query query, Nearest nearest, outp
     return 0;
 }}
 
-// Locate the leaf of the query at `local` in level-0 cell `cell` and prepare its
+"""
+    query_and_search = f"""// Locate the leaf of the query at `local` in level-0 cell `cell` and prepare its
 // symmetry and gap terms.
 Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "float", "local_")})
 {{
@@ -1190,11 +1239,7 @@ Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "
 {_axes(d, lambda a: f"    query.local_{a} = local_{a};")}
 {_axes(d, lambda a: f"    query.leaf_{a} = query.cell_{a};")}
     int level = 0;
-    while (level < settings.depth && splits_{d}d(settings, {leaf_cells}, level)) {{
-        level += 1;
-{_axes(d, lambda a: f"        query.leaf_{a} = (cell_{a} << level) + int(floor(local_{a} * float(1 << level)));")}
-    }}
-    query.level = level;
+{"" if uniform else leaf_descent}    query.level = level;
     float size = level_size(level);
 {_axes(d, lambda a: f"    float leaf_local_{a} = local_{a} * float(1 << level) - floor(local_{a} * float(1 << level));")}
     // canonical frame: axes by |u - 1/2| descending, ties lower axis first
@@ -1223,6 +1268,9 @@ void search_{d}d(CellularSettings settings, Query query, output Nearest nearest)
 }}
 
 {_cellular_function(d, core)}"""
+    if uniform:
+        return "".join([common, visit, gap, walk_uniform, query_and_search])
+    return "".join([common, adaptive_tests, visit, subtrees, gap, walk_general, query_and_search])
 
 
 # --------------------------------------------------------------------------------------
@@ -1623,7 +1671,10 @@ def header(source_files, variant: ShaderVariant = FULL) -> str:
         + ("" if variant == FULL else
            "// A variant computes fewer settings (addon/shader_variants.py) and gives the full\n"
            "// shader's outputs for those: a smaller shader is quicker to optimise and JIT.\n"
-           + ("// Core: F1-F4 and F2-F1 only, one octave (Detail 0).\n" if variant.core else ""))
+           + ("// Core: F1-F4 and F2-F1 only, one octave (Detail 0).\n" if variant.core and not variant.uniform else "")
+           + ("// Uniform: F1-F4 and F2-F1 only, Euclidean or Chebychev, the uniform grid in the\n"
+              "// optimal order, one octave; no exactness rings (shader_variants.rings_unneeded).\n"
+              if variant.uniform else ""))
     )
 
 
@@ -1658,7 +1709,7 @@ def _variant_text(variant: ShaderVariant) -> str:
     ]
     for d in dims:
         parts.append(f"\n// ---- {d}D tables (generator/tables.py) ----------------------------------------\n\n")
-        parts.append(_tables_osl(d))
-        parts.append(_dimension_osl(d, variant.core))
+        parts.append(_tables_osl(d, variant.uniform))
+        parts.append(_dimension_osl(d, variant.core, variant.uniform))
     parts.append(_shader(variant))
     return "".join(parts)

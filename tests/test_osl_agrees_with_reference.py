@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 import generator.reference  # noqa: F401 (a broken reference fails this suite, never skips it)
+from bpy_runner import REPO
 from cycles_probe import SHADER_PATH, compare, compare_all, probe, settings_of
 
 EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
@@ -314,6 +315,37 @@ def test_distances_stay_exact_at_1e5_cells(hard_places):
     """At 10^5 cells a float32 coordinate has a step of 0.008 cells: the shader is exact
     to 1e-4 there only if it computes distances relative to the cell, not the origin."""
     assert_all_agree(hard_places[1], record="large-coordinates")
+
+
+def _variant_of(combo: dict):
+    """The shader variant a node with the probe combination's settings runs."""
+    from addon import shader_variants
+    from addon import vocabulary as vocab
+    settings = {menu.keyword: combo.get(menu.parameter, menu.default_code) for menu in vocab.MENU_SETTINGS}
+    settings["detail"] = combo.get("Detail", 0.0)
+    return shader_variants.variant_for(settings)
+
+
+def _uniform_variants():
+    from addon import shader_variants
+    return shader_variants.UNIFORM
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", _uniform_variants(), ids=lambda v: v.file)
+def test_uniform_variant_agrees_with_reference_wherever_a_node_runs_it(variant):
+    """A uniform variant has no exactness rings (shader_variants.rings_unneeded): every
+    combination of this suite that a node would run with it, at random queries, on faces
+    and corners of cells and at 10^5 cells from the origin, against the reference."""
+    combos = [c for c in combinations() + hard_combinations() + far_combinations()
+              if _variant_of(c) == variant]
+    assert len(combos) >= 10
+    queries = np.concatenate([random_queries(HARD_QUERIES, seed=31),
+                              on_faces_and_corners(HARD_QUERIES, seed=32),
+                              far_from_the_origin(HARD_QUERIES, seed=33)])
+    result = probe(combos, queries, shader_path=REPO / "osl" / variant.file)
+    # Randomness 0 on faces and corners: equally near points (ties) are common there
+    assert_all_agree(result, record=f"uniform-{variant.dimensions[0]}d", max_tie_fraction=1.0)
 
 
 def test_a_broken_reference_fails_this_suite_instead_of_skipping():

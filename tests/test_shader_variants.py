@@ -16,6 +16,7 @@ from addon import vocabulary as vocab
 from bpy_runner import REPO, run_bpy_function
 from cycles_probe import compare, compare_all, probe
 from generator import emit_osl
+from generator.tables import tables
 
 
 def test_every_variant_is_written_by_the_generator():
@@ -34,27 +35,81 @@ def test_a_variant_holds_only_its_dimensions_and_features():
             assert (f"void cellular_{d}d(" in text) == (d in variant.dimensions), (variant.file, d)
         assert ("second_pass_" in text) == (not variant.core), variant.file
         assert ("octave <= last_octave" in text) == (not variant.core), variant.file
+        # a uniform variant: no exactness rings, no adaptive grid, no Worley's order
+        for function in ("next_ring_cell_", "splits_", "next_subtree_leaf_", "worley_order_"):
+            assert (function in text) == (not variant.uniform), (variant.file, function)
     full = written[sv.FULL.file]
     assert len(full) > max(len(written[v.file]) for v in sv.GROUP_VARIANTS)
 
 
-def _settings(dimensions="3D", feature="F1", detail=0.0):
-    return {"dimensions": dimensions, "feature": feature, "detail": detail}
+def _settings(dimensions="3D", feature="F1", detail=0.0, **menus):
+    return {"dimensions": dimensions, "feature": feature, "detail": detail, **menus}
 
 
 def test_variant_for_picks_the_smallest_that_computes_the_settings():
-    assert sv.variant_for(_settings("2D", "F3")).file == "cellular_noise_2d_core.osl"
-    assert sv.variant_for(_settings("4D", "F2_F1")).file == "cellular_noise_4d_core.osl"
+    assert sv.variant_for(_settings("2D", "F1")).file == "cellular_noise_2d_uniform.osl"
+    assert sv.variant_for(_settings("4D", "F2_F1", distance="CHEBYCHEV")).file == "cellular_noise_4d_uniform.osl"
+    assert sv.variant_for(_settings("2D", "F3")).file == "cellular_noise_2d_uniform.osl"
+    assert sv.variant_for(_settings("2D", "F3", distance="MINKOWSKI")).file == "cellular_noise_2d_core.osl"
+    assert sv.variant_for(_settings("3D", "F1", distance="MANHATTAN")).file == "cellular_noise_3d_core.osl"
+    assert sv.variant_for(_settings("3D", "F2", grid="ADAPTIVE")).file == "cellular_noise_3d_core.osl"
+    assert sv.variant_for(_settings("4D", "F1", traversal="WORLEY")).file == "cellular_noise_4d_core.osl"
+    assert sv.variant_for(_settings("1D", "F1")).file == "cellular_noise_1d_core.osl"
     assert sv.variant_for(_settings("3D", "SMOOTH_F1")).file == "cellular_noise_3d.osl"
     assert sv.variant_for(_settings("1D", "F1", 0.5)).file == "cellular_noise_1d.osl"
-    assert sv.variant_for(_settings(9, "F1")).file == "cellular_noise_3d_core.osl"  # 3D, as the shader
+    assert sv.variant_for(_settings(9, "F1")).file == "cellular_noise_3d_uniform.osl"  # 3D, as the shader
     assert sv.variant_for(_settings("3D", 42)).file == "cellular_noise_3d_core.osl"  # F1, as the shader
+    assert sv.variant_for(_settings("3D", "F1", distance=7)).file == "cellular_noise_3d_core.osl"
     for dims, feature in itertools.product(vocab.DIMENSIONS.choices, vocab.FEATURE.choices):
-        for detail in (0.0, 1.5):
-            settings = _settings(dims.identifier, feature.identifier, detail)
+        for detail, metric in itertools.product((0.0, 1.5), vocab.DISTANCE.choices):
+            settings = _settings(dims.identifier, feature.identifier, detail, distance=metric.identifier)
             chosen = sv.variant_for(settings)
             assert chosen.handles(settings) and chosen in sv.GROUP_VARIANTS
             assert chosen.core == (feature.identifier in sv.CORE_FEATURES and detail == 0.0)
+            assert chosen.uniform == (chosen.core and dims.code in sv.UNIFORM_DIMENSIONS
+                                      and metric.identifier in sv.UNIFORM_METRICS)
+
+
+def _far_and_near(d: int, metric: str, queries: np.ndarray):
+    """Per query in [0, 1]^d: the far-corner distance of each cell of the radius-2
+    neighborhood (own cell first), and the near distance of each cell outside it up to
+    ring 3 (the ring-2 corners and ring 3; farther rings are farther still)."""
+    inside = np.vstack([np.zeros((1, d), int), tables(d).neighbors])
+    block = np.array(list(itertools.product(range(-3, 4), repeat=d)))
+    known = {tuple(o) for o in inside}
+    outside = np.array([o for o in block if tuple(o) not in known])
+    q = queries[:, None, :]
+    far = np.maximum(np.abs(inside - q), np.abs(inside + 1 - q))
+    near = np.maximum(np.maximum(outside - q, q - outside - 1), 0.0)
+    norm = (lambda x: np.sqrt((x * x).sum(-1))) if metric == "EUCLIDEAN" else (
+        (lambda x: x.max(-1)) if metric == "CHEBYCHEV" else (lambda x: x.sum(-1)))
+    return norm(far), norm(near)
+
+
+def _rings_can_matter(d: int, metric: str, n: int) -> bool:
+    """Whether, somewhere in the cell, the n-th smallest far-corner distance of the
+    neighborhood exceeds the nearest outside cell (so the rings might find a point)."""
+    steps = {2: 41, 3: 21, 4: 9}[d]
+    grid = np.array(list(itertools.product(np.linspace(0.0, 1.0, steps), repeat=d)))
+    rng = np.random.default_rng(d)
+    queries = np.vstack([grid, rng.uniform(0.0, 1.0, size=(4000, d))])
+    far, near = _far_and_near(d, metric, queries)
+    nth_far = np.sort(far, axis=1)[:, n - 1]
+    return bool((nth_far > near.min(axis=1) + 1e-12).any())
+
+
+def test_uniform_variants_need_no_exactness_rings():
+    """rings_unneeded's inequality, checked on a grid over the cell and random queries:
+    where it says so, no point outside the neighborhood can be among the n nearest; where
+    it does not, the check finds queries that break the inequality (it can fail)."""
+    for d in (2, 3, 4):
+        for metric in ("EUCLIDEAN", "CHEBYCHEV", "MANHATTAN"):
+            for n in (1, 2, 3, 4):
+                if sv.rings_unneeded(d, metric, n):
+                    assert not _rings_can_matter(d, metric, n), (d, metric, n)
+    assert _rings_can_matter(3, "MANHATTAN", 1)
+    assert _rings_can_matter(2, "MANHATTAN", 3)
+    assert not sv.rings_unneeded(3, "MANHATTAN", 1) and not sv.rings_unneeded(2, "MANHATTAN", 3)
 
 
 # Settings cases for the node's choice: every dimension with a core feature, an extra
@@ -65,11 +120,18 @@ CHOICE_CASES = (
      for f in ("F1", "F4", "F2_F1", "SMOOTH_F1", "DISTANCE_TO_EDGE", "N_SPHERE_RADIUS")]
     + [{"settings": {"dimensions": d, "feature": "F2"}, "values": {"Detail": 2.0}} for d in ("2D", "4D")]
     + [{"settings": {"dimensions": "3D", "feature": "F1"}, "values": {"Detail": 1e-3}},
-       {"settings": {"dimensions": "3D", "feature": "F3", "grid": "ADAPTIVE", "hash": "BLENDER_5"}}])
+       {"settings": {"dimensions": "3D", "feature": "F3", "grid": "ADAPTIVE", "hash": "BLENDER_5"}}]
+    # the uniform variants' edges: each menu that sends F1-F4 to the core variant
+    + [{"settings": {"dimensions": "2D", "feature": "F2", "distance": "MANHATTAN"}},
+       {"settings": {"dimensions": "3D", "feature": "F2", "distance": "CHEBYCHEV"}},
+       {"settings": {"dimensions": "3D", "feature": "F1", "grid": "ADAPTIVE"}},
+       {"settings": {"dimensions": "4D", "feature": "F2_F1", "traversal": "WORLEY"}},
+       {"settings": {"dimensions": "4D", "feature": "F1", "distance": "MINKOWSKI"}}])
 
 
 def _expected(case) -> int:
     settings = dict(case["settings"], detail=case.get("values", {}).get("Detail", 0.0))
+    assert set(settings) <= {m.keyword for m in vocab.MENU_SETTINGS} | {"detail"}
     return sv.GROUP_VARIANTS.index(sv.variant_for(settings))
 
 
@@ -87,6 +149,12 @@ def test_a_node_uses_the_variant_its_settings_need():
 # octaves), both grids, two metrics, two hashes (codes, as the probe takes them).
 def _variant_combinations(variant) -> list:
     d = variant.dimensions[0]
+    if variant.uniform:
+        return [{"Dimensions": d, "Feature": vocab.FEATURE.code(feature), "Grid": 0,
+                 "Metric": vocab.DISTANCE.code(metric), "Hash": (0, 3, 1)[k % 3], "Seed": k % 3,
+                 "Randomness": (1.0, 0.7)[k % 2]}
+                for k, (feature, metric) in enumerate(itertools.product(sv.CORE_FEATURES,
+                                                                        sv.UNIFORM_METRICS))]
     if variant.core:
         features = [vocab.FEATURE.code(f) for f in sv.CORE_FEATURES]
         details = [0.0]
@@ -105,7 +173,8 @@ def _variant_combinations(variant) -> list:
 def test_variant_agrees_with_the_full_shader_and_the_reference(variant):
     combos = _variant_combinations(variant)
     assert all(variant.handles({"dimensions": c["Dimensions"], "feature": c["Feature"],
-                                "detail": c["Detail"]}) for c in combos)
+                                "distance": c["Metric"], "grid": c["Grid"],
+                                "detail": c.get("Detail", 0.0)}) for c in combos)
     rng = np.random.default_rng(7 + sv.GROUP_VARIANTS.index(variant))
     queries = rng.uniform(-3.0, 3.0, size=(64, 4)).astype(np.float32)
     # the same layout in both renders: under a Blender hash, Distance to Edge's Position

@@ -14,6 +14,7 @@ import bpy
 
 from addon import osl_compiler
 from addon.shader_variants import variant_for
+from addon.vocabulary import MENU_SETTINGS
 from renders import cycles_scene
 from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS
 from renders.bench.materialx import genosl_include_dir, worley_source
@@ -57,8 +58,8 @@ def cellular_source(inputs: dict) -> Path:
     """The shader a configuration with these Script-node inputs runs."""
     if "cellular" in SOURCES:
         return SOURCES["cellular"]
-    settings = {"dimensions": inputs["Dimensions"], "feature": inputs["Feature"],
-                "detail": inputs.get("Detail", 0.0)}
+    settings = {menu.keyword: inputs.get(menu.parameter, menu.default) for menu in MENU_SETTINGS}
+    settings["detail"] = inputs.get("Detail", 0.0)
     return REPO / "osl" / variant_for(settings).file
 
 
