@@ -16,6 +16,9 @@ pytestmark = [pytest.mark.slow]
 SIDE = "tests.bpy_side.addon_files"
 # Saved by the add-on 1.0.0 (commit 7602bc2) with bpy 5.3: one material, one node.
 MADE_BY_1_0_0 = REPO / "tests" / "data" / "made_by_1_0_0.blend"
+# Saved by the add-on 1.1.0 (commit c2a325b) with bpy 5.3: one material, one node (F2,
+# Euclidean), before the uniform variants of 1.2.0.
+MADE_BY_1_1_0 = REPO / "tests" / "data" / "made_by_1_1_0.blend"
 INSTALLED = version_string(addon_version())  # of blender_manifest.toml
 
 
@@ -108,6 +111,24 @@ def test_file_saved_by_1_0_0_upgrades_and_renders_like_a_new_node():
     assert r["before"]["texts"] == r["after"]["texts"] == texts
     assert r["after"]["script_text"] == "cellular_noise.osl"
     assert r["after"]["coordinates_text"] == "cellular_noise_coordinates.osl" and r["after"]["coordinates_shipped"]
+    assert r["problems"] == []
+    assert r["stats"]["std"] > 0.01
+    assert r["identical_to_fresh"]
+
+
+def test_file_saved_by_1_1_0_upgrades_to_the_uniform_variants_and_renders_like_a_new_node():
+    """A 1.1.0 group has a core and a full variant per dimension; opening it with 1.2.0
+    adds the uniform ones (which its F2 Euclidean node then runs) and keeps the rest."""
+    assert bpy_version() >= (5, 3), "the file was saved by bpy 5.3"
+    r = run_bpy_function(f"{SIDE}:upgrade_saved_file", path=str(MADE_BY_1_1_0), timeout=180)
+    assert "upgraded from 1.1.0" in r["log"] and r["made_by"] == INSTALLED
+    assert r["settings"] == dict(dimensions="3D", feature="F2", distance="EUCLIDEAN", grid="UNIFORM",
+                                 hash="PCG", traversal="OPTIMAL")
+    nodes = sorted(["Cellular Noise Coordinates", "Cellular Noise OSL"] + [v.label for v in GROUP_VARIANTS])
+    texts = sorted(["cellular_noise.osl", "cellular_noise_coordinates.osl"] + [v.file for v in GROUP_VARIANTS])
+    assert any(v.uniform for v in GROUP_VARIANTS)
+    assert r["before"]["script_nodes"] == r["after"]["script_nodes"] == nodes
+    assert r["before"]["texts"] == r["after"]["texts"] == texts
     assert r["problems"] == []
     assert r["stats"]["std"] > 0.01
     assert r["identical_to_fresh"]
