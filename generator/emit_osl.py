@@ -977,7 +977,8 @@ void point_jitter_{d}d(CellularSettings settings, {cell_params}, int level,
 {_axes(d, lambda a: f"    jitter_{a} = jitter(settings, fraction_{a});")}
 }}
 
-{'' if core else _radius_functions(d)}"""
+{'' if core else _radius_functions(d)}
+"""
     adaptive_tests = f"""// Metric value of the distance from the query to the box of cell (cell, level).
 float box_value_{d}d(CellularSettings settings, Query query, {cell_params}, int level)
 {{
