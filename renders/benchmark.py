@@ -107,15 +107,18 @@ def run_worker(spec: dict, module: str = "worker") -> dict:
 
 
 def run_all(spec: dict) -> dict:
-    """One worker process per shading system: rendering a scene of the other system in
-    the same process drops the persistent data, so everything would compile again."""
+    """One worker process per shading system and per process of configs.in_processes:
+    rendering a scene of the other system in the same process drops the persistent data,
+    so everything would compile again."""
     merged = {"results": {}}
     for system in ("osl", "svm"):
-        part = [c for c in spec["configs"] if c["system"] == system]
-        if part:
-            out = run_worker(dict(spec, configs=part))
-            merged["results"].update(out["results"])
-            merged["blender"] = out["blender"]
+        for process in (0, 1):
+            part = [c for c in spec["configs"]
+                    if c["system"] == system and c.get("process", 0) == process]
+            if part:
+                out = run_worker(dict(spec, configs=part))
+                merged["results"].update(out["results"])
+                merged["blender"] = out["blender"]
     return merged
 
 
@@ -215,7 +218,7 @@ def measure(args) -> dict:
     shader = shader_identity(spec)
     scene_cfgs = C.scene_configs() if scenes_available() else []
     chosen = select(C.noise_configs(spec["nodes"], spec["nodes_4d"]) + scene_cfgs, args.only)
-    spec["configs"] = [c for c in chosen if c["kind"] != "scene"]
+    spec["configs"] = C.in_processes([c for c in chosen if c["kind"] != "scene"], report.target_rows())
     out = run_all(spec)
     scene_results, scene_note = run_scenes(spec, [c for c in chosen if c["kind"] == "scene"])
     if not scenes_available():

@@ -78,6 +78,31 @@ def _empty(system: str, nodes: int) -> dict:
                 feature=None, nodes=nodes)
 
 
+TARGET_PROCESS_SUFFIX = " (target rows)"
+
+
+def in_processes(configs: list[dict], target_names: set) -> list[dict]:
+    """The noise configurations, each with the worker process it renders in ('process': 0
+    for issue 10's target rows, 1 for the rest) and the empty shader of that process it is
+    netted against ('empty'). A render's fixed cost grows with the materials in its process
+    (docs/performance.md, *Latest runs*), so the target rows and their baselines render
+    among few others, with empties of their own."""
+    empties = {c["name"]: c for c in configs if c["kind"] == "empty"}
+    others = [c for c in configs if c["kind"] != "empty"]
+    groups = [[c for c in others if c["name"] in target_names],
+              [c for c in others if c["name"] not in target_names]]
+    out = []
+    for process, members in enumerate(groups):
+        suffix = TARGET_PROCESS_SUFFIX if process == 0 else ""
+        for name in sorted({empty_name(c["system"], c["nodes"]) for c in members}):
+            if name in empties:
+                out.append(dict(empties[name], name=name + suffix, process=process,
+                                empty=name + suffix))
+        out += [dict(c, process=process, empty=empty_name(c["system"], c["nodes"]) + suffix)
+                for c in members]
+    return out
+
+
 def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
                   depth: int = 0, detail: float = 0) -> str:
     grid = f" adaptive depth {depth}" if depth else ""

@@ -43,13 +43,20 @@ def rows(configs: list[dict], results: dict, queries_per_node: int) -> list[dict
                         samples=res))
     cpu = {r["name"]: r["cpu_s"] for r in out}
     for row in out:
-        row["net_s"] = row["cpu_s"] - cpu.get(C.empty_name(row["system"], row["nodes"]), 0.0)
+        empty = row.get("empty") or C.empty_name(row["system"], row["nodes"])  # of its process
+        row["net_s"] = row["cpu_s"] - cpu.get(empty, 0.0)
         row["ns_per_query"] = row["net_s"] / (queries_per_node * row["nodes"]) * 1e9
     by_name = {r["name"]: r for r in out}
     for row in out:
         row["vs_worley"] = _ratio(row, by_name.get(C.worley_counterpart(row)))
         row["vs_blender_osl"] = _ratio(row, by_name.get(C.blender_counterpart(row)))
     return out
+
+
+def target_rows() -> set:
+    """Names of the configurations issue 10's targets compare (rendered in a process of
+    their own: configs.in_processes)."""
+    return {name for target in TARGETS for name in target[1:3]}
 
 
 def _ratio(row: dict, base: dict | None) -> float | None:
