@@ -6,6 +6,7 @@ The bpy side of the choice is tests/bpy_side/shader_variants_side.py.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -86,16 +87,24 @@ def _far_and_near(d: int, metric: str, queries: np.ndarray):
     return norm(far), norm(near)
 
 
-def _rings_can_matter(d: int, metric: str, n: int) -> bool:
-    """Whether, somewhere in the cell, the n-th smallest far-corner distance of the
-    neighborhood exceeds the nearest outside cell (so the rings might find a point)."""
+@functools.lru_cache(maxsize=None)
+def _bounds(d: int, metric: str):
+    """On a grid over the cell and random queries: the 4 smallest far-corner distances of
+    the neighborhood's cells, and the nearest outside cell's distance."""
     steps = {2: 41, 3: 21, 4: 9}[d]
     grid = np.array(list(itertools.product(np.linspace(0.0, 1.0, steps), repeat=d)))
     rng = np.random.default_rng(d)
     queries = np.vstack([grid, rng.uniform(0.0, 1.0, size=(4000, d))])
     far, near = _far_and_near(d, metric, queries)
-    nth_far = np.sort(far, axis=1)[:, n - 1]
-    return bool((nth_far > near.min(axis=1) + 1e-12).any())
+    return np.partition(far, 3, axis=1)[:, :4], near.min(axis=1)
+
+
+def _rings_can_matter(d: int, metric: str, n: int) -> bool:
+    """Whether, somewhere in the cell, the n-th smallest far-corner distance of the
+    neighborhood exceeds the nearest outside cell (so the rings might find a point)."""
+    smallest_far, nearest_outside = _bounds(d, metric)
+    nth_far = np.sort(smallest_far, axis=1)[:, n - 1]
+    return bool((nth_far > nearest_outside + 1e-12).any())
 
 
 def test_uniform_variants_need_no_exactness_rings():
