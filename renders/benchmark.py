@@ -30,10 +30,11 @@ from renders.bench import report  # noqa: E402
 WORKLOADS = {
     # 4 nodes (1 in 4D), not 16: compile + JIT grows with the node count (one 4D Cellular
     # node takes many seconds) and the whole run must stay within ~20 minutes on 2 cores.
-    "full": dict(resolution=512, samples=4, nodes=4, nodes_4d=1, rounds=3,
+    # target_rounds: of the process of issue 10's target rows (15 rows: ~15 s a round)
+    "full": dict(resolution=512, samples=4, nodes=4, nodes_4d=1, rounds=3, target_rounds=9,
                  scene_resolution=(320, 180), scene_samples={"rock": 4, "flake": 1},
                  scene_rounds=1, scene_renders=2, scene_compare_rounds=3, scene_compare_renders=4),
-    "quick": dict(resolution=16, samples=1, nodes=1, nodes_4d=1, rounds=1,
+    "quick": dict(resolution=16, samples=1, nodes=1, nodes_4d=1, rounds=1, target_rounds=1,
                   scene_resolution=(16, 9),
                   scene_samples={"rock": 1, "flake": 1}, scene_rounds=0, scene_renders=1,
                   scene_compare_rounds=0, scene_compare_renders=1),
@@ -59,8 +60,8 @@ def parse_args(argv=None):
     ap.add_argument("--only", action="append", default=[], metavar="TEXT",
                     help="keep configurations whose name contains TEXT (repeatable); "
                     "the empty shaders and the baselines of those kept always run")
-    for key in ("resolution", "samples", "nodes", "nodes_4d", "rounds", "scene_rounds",
-                "scene_compare_rounds"):
+    for key in ("resolution", "samples", "nodes", "nodes_4d", "rounds", "target_rounds",
+                "scene_rounds", "scene_compare_rounds"):
         ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
     ap.add_argument("--cellular-osl", type=Path, help="benchmark this Cellular Noise "
                     "source for every configuration instead of the variant of osl/ each needs "
@@ -116,7 +117,9 @@ def run_all(spec: dict) -> dict:
             part = [c for c in spec["configs"]
                     if c["system"] == system and c.get("process", 0) == process]
             if part:
-                out = run_worker(dict(spec, configs=part))
+                # the target rows: more rounds (their medians are what issue 10 reads)
+                rounds = spec.get("target_rounds", spec["rounds"]) if process == 0 else spec["rounds"]
+                out = run_worker(dict(spec, configs=part, rounds=rounds))
                 merged["results"].update(out["results"])
                 merged["blender"] = out["blender"]
     return merged
@@ -177,7 +180,8 @@ def describe(spec: dict, blender: str) -> str:
             f"render ({spec['nodes_4d']} node(s) in 4D, all peers alike; "
             f"{min(spec['nodes'], C.NEW_FEATURE_NODES)} "
             f"node(s) for issue 11's new features); persistent data, warm-up render, median of {spec['rounds']} interleaved "
-            f"rounds (SVM rows in a second process). CPU s = CPU time of all render threads (the "
+            f"rounds ({spec.get('target_rounds', spec['rounds'])} for issue 10's target rows and their "
+            f"baselines, which render in a process of their own; SVM rows in another). CPU s = CPU time of all render threads (the "
             f"steady measure on a shared machine; wall s is shown too); net = CPU s minus the "
             f"empty shader's (same graph and node count, no noise) of the same process; ratios "
             f"are of net CPU times; compile+JIT = CPU time of the configuration's first render "
