@@ -119,3 +119,12 @@ EXTRA_FEATURE_CODES = tuple(c.code for c in vocab.FEATURE.choices if c.identifie
 def variant_for(settings: dict) -> ShaderVariant:
     """The smallest group variant that computes `settings`."""
     return next((v for v in UNIFORM + CORE + PER_DIMENSION if v.handles(settings)), FULL)
+
+
+def variant_for_parameters(values: dict) -> ShaderVariant:
+    """variant_for of settings named as the shader's parameters (codes under 'Dimensions',
+    'Metric', ..., and 'Detail'), as the benchmark's and the probe's combinations give them;
+    one left out takes its default."""
+    settings = {menu.keyword: values.get(menu.parameter, menu.default) for menu in vocab.MENU_SETTINGS}
+    settings["detail"] = values.get(vocab.DETAIL.parameter, vocab.DETAIL.default)
+    return variant_for(settings)

@@ -317,15 +317,6 @@ def test_distances_stay_exact_at_1e5_cells(hard_places):
     assert_all_agree(hard_places[1], record="large-coordinates")
 
 
-def _variant_of(combo: dict):
-    """The shader variant a node with the probe combination's settings runs."""
-    from addon import shader_variants
-    from addon import vocabulary as vocab
-    settings = {menu.keyword: combo.get(menu.parameter, menu.default_code) for menu in vocab.MENU_SETTINGS}
-    settings["detail"] = combo.get("Detail", 0.0)
-    return shader_variants.variant_for(settings)
-
-
 def _uniform_variants():
     from addon import shader_variants
     return shader_variants.UNIFORM
@@ -337,8 +328,9 @@ def test_uniform_variant_agrees_with_reference_wherever_a_node_runs_it(variant):
     """A uniform variant has no exactness rings (shader_variants.rings_unneeded): every
     combination of this suite that a node would run with it, at random queries, on faces
     and corners of cells and at 10^5 cells from the origin, against the reference."""
+    from addon.shader_variants import variant_for_parameters
     combos = [c for c in combinations() + hard_combinations() + far_combinations()
-              if _variant_of(c) == variant]
+              if variant_for_parameters(c) == variant]
     assert len(combos) >= 10
     queries = np.concatenate([random_queries(HARD_QUERIES, seed=31),
                               on_faces_and_corners(HARD_QUERIES, seed=32),

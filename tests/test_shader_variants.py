@@ -61,6 +61,10 @@ def test_variant_for_picks_the_smallest_that_computes_the_settings():
     assert sv.variant_for(_settings(9, "F1")).file == "cellular_noise_3d_uniform.osl"  # 3D, as the shader
     assert sv.variant_for(_settings("3D", 42)).file == "cellular_noise_3d_core.osl"  # F1, as the shader
     assert sv.variant_for(_settings("3D", "F1", distance=7)).file == "cellular_noise_3d_core.osl"
+    # the same rule from settings named as the shader's parameters (benchmark, probe)
+    assert sv.variant_for_parameters({"Dimensions": 2, "Feature": 1}).file == "cellular_noise_2d_uniform.osl"
+    assert sv.variant_for_parameters({"Dimensions": 3, "Metric": 1}).file == "cellular_noise_3d_core.osl"
+    assert sv.variant_for_parameters({"Dimensions": 4, "Detail": 2.0}).file == "cellular_noise_4d.osl"
     for dims, feature in itertools.product(vocab.DIMENSIONS.choices, vocab.FEATURE.choices):
         for detail, metric in itertools.product((0.0, 1.5), vocab.DISTANCE.choices):
             settings = _settings(dims.identifier, feature.identifier, detail, distance=metric.identifier)

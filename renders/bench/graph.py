@@ -13,8 +13,7 @@ from pathlib import Path
 import bpy
 
 from addon import osl_compiler
-from addon.shader_variants import variant_for
-from addon.vocabulary import MENU_SETTINGS
+from addon.shader_variants import variant_for_parameters
 from renders import cycles_scene
 from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS
 from renders.bench.materialx import genosl_include_dir, worley_source
@@ -58,9 +57,7 @@ def cellular_source(inputs: dict) -> Path:
     """The shader a configuration with these Script-node inputs runs."""
     if "cellular" in SOURCES:
         return SOURCES["cellular"]
-    settings = {menu.keyword: inputs.get(menu.parameter, menu.default) for menu in MENU_SETTINGS}
-    settings["detail"] = inputs.get("Detail", 0.0)
-    return REPO / "osl" / variant_for(settings).file
+    return REPO / "osl" / variant_for_parameters(inputs).file
 
 
 def _group(kind: str, inputs: dict | None = None):
