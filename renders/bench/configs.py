@@ -85,7 +85,7 @@ def in_processes(configs: list[dict], target_names: set) -> list[dict]:
     """The noise configurations, each with the worker process it renders in ('process': 0
     for issue 10's target rows, 1 for the rest) and the empty shader of that process it is
     netted against ('empty'). A render's fixed cost grows with the materials in its process
-    (docs/performance.md, *Latest runs*), so the target rows and their baselines render
+    (docs/performance.md, *Earlier runs*), so the target rows and their baselines render
     among few others, with empties of their own."""
     empties = {c["name"]: c for c in configs if c["kind"] == "empty"}
     others = [c for c in configs if c["kind"] != "empty"]
