@@ -66,7 +66,20 @@ def parse_args(argv=None):
     ap.add_argument("--cellular-osl", type=Path, help="benchmark this Cellular Noise "
                     "source for every configuration instead of the variant of osl/ each needs "
                     "(for experiments)")
-    return ap.parse_args(argv)
+    ap.add_argument("--variant", action="append", default=[], metavar="LABEL=FILE",
+                    help="also time every selected Cellular Noise row with this OSL file, "
+                    "in the same process, as a row named '... [LABEL]' (repeatable; "
+                    "for ablations)")
+    args = ap.parse_args(argv)
+    try:
+        args.variants = {label: str(Path(path).resolve()) for label, path in
+                         (v.split("=", 1) for v in args.variant)}
+    except ValueError:
+        ap.error("--variant takes LABEL=FILE")
+    for label, path in args.variants.items():
+        if not Path(path).is_file():
+            ap.error(f"--variant {label}: no file {path}")
+    return args
 
 
 def select(configs: list[dict], only: list[str]) -> list[dict]:
@@ -222,7 +235,8 @@ def measure(args) -> dict:
     shader = shader_identity(spec)
     scene_cfgs = C.scene_configs() if scenes_available() else []
     chosen = select(C.noise_configs(spec["nodes"], spec["nodes_4d"]) + scene_cfgs, args.only)
-    spec["configs"] = C.in_processes([c for c in chosen if c["kind"] != "scene"], report.target_rows())
+    noise = C.with_variants([c for c in chosen if c["kind"] != "scene"], args.variants)
+    spec["configs"] = C.in_processes(noise, report.target_rows())
     out = run_all(spec)
     scene_results, scene_note = run_scenes(spec, [c for c in chosen if c["kind"] == "scene"])
     if not scenes_available():

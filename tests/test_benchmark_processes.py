@@ -37,3 +37,32 @@ def test_a_row_is_netted_against_the_empty_of_its_own_process():
     net = {r["name"]: r["net_s"] for r in report.rows(planned, results, 1000)}
     assert net[C.cellular_name(3, 0)] == 0.5   # target row: its own process's empty (1.0)
     assert net[C.cellular_name(3, 2)] == 0.25  # the other rows: theirs (3.0)
+
+
+def test_a_variant_row_runs_its_own_file_in_the_process_of_the_row_it_copies(tmp_path):
+    from renders.bench import sources
+    osl = tmp_path / "experiment.osl"
+    osl.write_text("shader experiment() {}")
+    noise = C.with_variants(C.noise_configs(4, 1), {"try": str(osl)})
+    planned = {c["name"]: c for c in C.in_processes(noise, report.target_rows())}
+    copy, original = planned[C.cellular_name(3, 0) + " [try]"], planned[C.cellular_name(3, 0)]
+    assert copy["process"] == original["process"] == 0 and copy["empty"] == original["empty"]
+    assert sources.cellular_source(copy) == osl
+    assert sources.cellular_source(original).name == "cellular_noise_3d_uniform.osl"
+    # only Cellular Noise rows get copies; each copy sits after the row it copies
+    assert all(planned[n]["kind"] == "cellular" for n in planned if n.endswith(" [try]"))
+    names = [c["name"] for c in noise]
+    assert names.index(C.cellular_name(3, 0) + " [try]") == names.index(C.cellular_name(3, 0)) + 1
+
+
+def test_optimal_over_worley_compares_the_orders_in_one_variant_and_one_process():
+    from renders.bench import sources
+    planned = {c["name"]: c for c in _planned()}
+    measured = [m for m in report.MEASUREMENTS if m[1] in planned and m[2] in planned]
+    assert len(measured) == len(report.MEASUREMENTS) == 10
+    for _label, optimal, worley, *_ in measured:
+        a, b = planned[optimal], planned[worley]
+        assert a["process"] == b["process"] and a["empty"] == b["empty"]
+        assert a["traversal"] == "optimal" and b["traversal"] == "worley"
+        assert sources.cellular_source(a) == sources.cellular_source(b)
+        assert sources.cellular_source(a).name.endswith("_core.osl")

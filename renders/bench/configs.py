@@ -81,6 +81,18 @@ def _empty(system: str, nodes: int) -> dict:
 TARGET_PROCESS_SUFFIX = " (target rows)"
 
 
+def with_variants(configs: list[dict], variants: dict[str, str]) -> list[dict]:
+    """`configs` and, after each Cellular Noise configuration, a copy per variant (label ->
+    OSL file) that runs that file instead: experiments side by side in one process."""
+    out = []
+    for cfg in configs:
+        out.append(cfg)
+        if cfg["kind"] == "cellular":
+            out += [dict(cfg, name=f"{cfg['name']} [{label}]", source=path,
+                         variant_of=cfg["name"]) for label, path in variants.items()]
+    return out
+
+
 def in_processes(configs: list[dict], target_names: set) -> list[dict]:
     """The noise configurations, each with the worker process it renders in ('process': 0
     for issue 10's target rows, 1 for the rest) and the empty shader of that process it is
@@ -89,8 +101,9 @@ def in_processes(configs: list[dict], target_names: set) -> list[dict]:
     among few others, with empties of their own."""
     empties = {c["name"]: c for c in configs if c["kind"] == "empty"}
     others = [c for c in configs if c["kind"] != "empty"]
-    groups = [[c for c in others if c["name"] in target_names],
-              [c for c in others if c["name"] not in target_names]]
+    targets = [c.get("variant_of", c["name"]) in target_names for c in others]
+    groups = [[c for c, t in zip(others, targets) if t],
+              [c for c, t in zip(others, targets) if not t]]
     out = []
     for process, members in enumerate(groups):
         suffix = TARGET_PROCESS_SUFFIX if process == 0 else ""
@@ -104,13 +117,16 @@ def in_processes(configs: list[dict], target_names: set) -> list[dict]:
 
 
 def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
-                  depth: int = 0, detail: float = 0) -> str:
+                  depth: int = 0, detail: float = 0, core: bool = False) -> str:
     grid = f" adaptive depth {depth}" if depth else ""
-    return f"Cellular {dims}D {feature_label(feature, detail)} {traversal}{grid} {hash_}"
+    return (f"Cellular {dims}D {feature_label(feature, detail)} {traversal}{grid} {hash_}"
+            + (" (core variant)" if core else ""))
 
 
 def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
-             depth: int = 0, detail: float = 0) -> dict:
+             depth: int = 0, detail: float = 0, core: bool = False) -> dict:
+    """`core`: run the core variant even where a node would run the uniform one (the
+    variant Worley's order runs: optimal ÷ Worley compares orders, not variants)."""
     inputs = {"Dimensions": dims, "Feature": feature, "Traversal": TRAVERSALS[traversal],
               "Hash": HASHES[hash_],
               "Grid": vocab.GRID.code("ADAPTIVE" if depth else "UNIFORM")}
@@ -118,9 +134,10 @@ def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "
         inputs.update(MaxDepth=depth, SplitProbability=0.5)
     if detail:
         inputs.update(Detail=detail)
-    return dict(name=cellular_name(dims, feature, traversal, hash_, depth, detail),
+    return dict(name=cellular_name(dims, feature, traversal, hash_, depth, detail, core),
                 kind="cellular", system="osl", dims=dims, feature=feature, traversal=traversal,
-                hash=hash_, depth=depth, detail=detail, output=output_of(feature), inputs=inputs)
+                hash=hash_, depth=depth, detail=detail, output=output_of(feature), inputs=inputs,
+                **({"shader_variant": "core"} if core else {}))
 
 
 def blender_name(dims: int, feature: int, system: str = "osl", detail: float = 0) -> str:
@@ -165,6 +182,7 @@ def _noise_configs() -> list[dict]:
         out += [cellular(d, f, traversal) for d in dims_all for f in feats_all
                 if has_worley_row(d, f) or traversal != "worley"]
     out += [cellular(3, f, t, "MCG") for t in TRAVERSALS for f in feats_all]
+    out += [cellular(d, f, core=True) for d in dims_all for f in feats_all if has_worley_row(d, f)]
     out += [cellular(2, 0, "optimal", "MCG")]  # (4D: a JIT of seconds per node, skipped)
     out += [cellular(3, f, "optimal", "PERMUTATION") for f in (0, 1)]
     out += [cellular(3, 0, t, depth=k) for t in TRAVERSALS for k in DEPTHS]

@@ -8,21 +8,14 @@ everything but the noise.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 import bpy
 
 from addon import osl_compiler
-from addon.shader_variants import variant_for_parameters
 from renders import cycles_scene
 from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS
 from renders.bench.materialx import genosl_include_dir, worley_source
+from renders.bench.sources import cellular_source
 
-REPO = Path(__file__).resolve().parents[2]
-# The worker may point "cellular" at one file for every configuration (--cellular-osl);
-# by default each configuration runs the shader variant a Cellular Noise node with its
-# settings runs (addon/shader_variants.py), so the benchmark times what artists get.
-SOURCES: dict[str, Path] = {}
 CELLULAR_SETTINGS = CELLULAR_INPUTS
 MATERIALX_SETTINGS = ("Dimensions", "Feature")
 PLANE_SPACING = 10.0
@@ -53,16 +46,9 @@ def script_group(name: str, source: str, settings: tuple[str, ...]):
 _GROUPS: dict = {}  # by kind, or by source file for Cellular Noise
 
 
-def cellular_source(inputs: dict) -> Path:
-    """The shader a configuration with these Script-node inputs runs."""
-    if "cellular" in SOURCES:
-        return SOURCES["cellular"]
-    return REPO / "osl" / variant_for_parameters(inputs).file
-
-
-def _group(kind: str, inputs: dict | None = None):
+def _group(kind: str, cfg: dict | None = None):
     if kind == "cellular":
-        source = cellular_source(inputs)
+        source = cellular_source(cfg)
         if source not in _GROUPS:
             _GROUPS[source] = script_group("bench_" + source.stem, source.read_text(), CELLULAR_SETTINGS)
         return _GROUPS[source]
@@ -75,7 +61,7 @@ def _group(kind: str, inputs: dict | None = None):
 def _group_node(nt, cfg: dict):
     node = nt.nodes.new("ShaderNodeGroup")
     values = cfg.get("inputs") or {"Dimensions": cfg["dims"], "Feature": cfg["feature"]}
-    node.node_tree = _group(cfg["kind"], values)
+    node.node_tree = _group(cfg["kind"], cfg)
     for name, value in values.items():
         node.inputs[name].default_value = value
     return node.inputs["Vector"], node.inputs["W"], node.outputs[cfg.get("output", "Distance")]

@@ -18,12 +18,13 @@ TARGETS = tuple(
     + [(f"{d}D {C.FEATURES[f]} compile + JIT per node, ours ÷ Blender's", C.cellular_name(d, f),
         C.blender_name(d, f), 1.25, "max", "jit") for d in (2, 3, 4) for f in C.BLENDER_FEATURES])
 # Measurements, not targets: optimal ÷ Worley's order (net time), beside the paper's
-# Table 1 (3D, 16 M queries).
+# Table 1 (3D, 16 M queries). Both orders in the core variant (a node with the optimal
+# order runs the leaner uniform one), in the same process: the ratio compares orders.
 PAPER_OPTIMAL_OVER_WORLEY_3D = (0.83, 0.86, 0.81, 0.79)
 MEASUREMENTS = tuple(
-    (f"{d}D {C.FEATURES[f]} optimal ÷ Worley order"
+    (f"{d}D {C.FEATURES[f]} optimal ÷ Worley order, core variant"
      + (f" (paper {PAPER_OPTIMAL_OVER_WORLEY_3D[f]:.2f})" if d == 3 else ""),
-     C.cellular_name(d, f), C.cellular_name(d, f, "worley"), None, None, "net")
+     C.cellular_name(d, f, core=True), C.cellular_name(d, f, "worley"), None, None, "net")
     for d in (2, 3, 4) for f in range(4) if C.has_worley_row(d, f))
 
 

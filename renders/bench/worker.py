@@ -16,7 +16,7 @@ from pathlib import Path
 
 import bpy
 
-from renders.bench import graph
+from renders.bench import graph, sources
 from renders.bench.configs import JIT_COPIES, tiny_percentage
 
 
@@ -68,7 +68,7 @@ def run(spec: dict) -> dict:
     configuration its first render ('first') and its timed renders ('times')."""
     graph.prepare_script_compiler()
     if spec.get("cellular_osl"):
-        graph.SOURCES["cellular"] = Path(spec["cellular_osl"])
+        sources.SOURCES["cellular"] = Path(spec["cellular_osl"])
     configs = spec["configs"]
     scenes = {s: TimingScene(s, spec) for s in sorted({c["system"] for c in configs})}
     results = {}
