@@ -426,7 +426,8 @@ struct Query {{
     {axes4("float gap_minus1_{};")}
     {axes4("float gap_plus1_{};")}
     {axes4("float gap_plus2_{};")}
-    float outside;                 // Chebyshev distance to everything outside the neighborhood
+    float outside;                 // metric value below which nothing outside the neighborhood is
+    float ring2_gap;               // metric-value gap to the neighborhood's ring 2 (Worley's order)
     float margin;                  // distance from the query to its level-0 cell's boundary
 }};
 
@@ -851,10 +852,14 @@ def _dimension_osl(d: int, core: bool = False, uniform: bool = False) -> str:
     ring_block = " * ".join(["side"] * d)
     ring_strides = {a: "walk.index" + (f" / {' / '.join(['side'] * i)}" if i else "")
                     for i, a in enumerate(AXES[:d])}
-    # Chebyshev distance to everything outside the neighborhood (1D: all of -2..2 is in it)
-    outside = ("(2.5 - half_x)" if d == 1 else
-               f"min(1.5 - {_nested('min', [f'half_{a}' for a in AXES[:d]])}, "
-               f"2.5 - {_nested('max', [f'half_{a}' for a in AXES[:d]])})")
+    # Metric value below which nothing outside the neighborhood is: a point there is in a
+    # slab at offset +-3 along some axis (at least 2 + min(u, 1 - u) cells away on it), or in
+    # a far corner cell (offsets +-2 on every axis: at least 1 + min(u, 1 - u) on each). 1D:
+    # all of -2..2 is in it, no corners.
+    slabs = f"axis_value(settings, (2.5 - {_nested('max', [f'half_{a}' for a in AXES[:d]])}) * size)"
+    corners = f"combine_terms_{d}d(settings, " + ", ".join(
+        f"min(query.gap_minus2_{a}, query.gap_plus2_{a})" for a in AXES[:d]) + ")"
+    outside = slabs if d == 1 else f"min({corners},\n        {slabs})"
     ring_corner = "" if d == 1 else \
         " && !(" + _axes(d, lambda a: f"abs(offset_{a}) == 2", " && ") + ")"
     if core:
@@ -1118,6 +1123,16 @@ int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest neare
 }}
 
 """
+    blended = [t.replace("gap_term(", "blended_gap_term(") for t in gap_terms]
+    worley_gap = f"""
+// neighbor_gap_{d}d by blended_gap_term: Worley's order's test of every entry.
+float worley_gap_{d}d(CellularSettings settings, Query query, {_params(d, "int", "offset_")})
+{{
+    if (settings.metric == METRIC_CHEBYCHEV)
+        return {_nested("max", blended)};
+    return {" + ".join(blended)};
+}}
+"""
     gap = f"""// Metric value of the gap from the query to the neighbor at offset: Worley's test, and
 // for a primary neighbor the optimal order's threshold (the paper's equation 3).
 float neighbor_gap_{d}d(CellularSettings settings, Query query, {_params(d, "int", "offset_")})
@@ -1126,7 +1141,7 @@ float neighbor_gap_{d}d(CellularSettings settings, Query query, {_params(d, "int
         return {_nested("max", gap_terms)};
     return {" + ".join(gap_terms)};
 }}
-
+{"" if uniform else worley_gap}
 """
     walk_general = f"""// The next neighbor of the radius-2 neighborhood to visit, in the optimal order (stop
 // before a primary neighbor once F_n is within its threshold) or in Worley's order
@@ -1136,11 +1151,18 @@ int next_neighbor_{d}d(CellularSettings settings, Query query, Nearest nearest,
 {{
     int worley = settings.traversal == TRAVERSAL_WORLEY;
     while (walk.position < NEIGHBORS_{d}D) {{
+        if (worley && walk.position == WORLEY_RING1_{d}D
+            && nth_value(settings.n, nearest) <= query.ring2_gap) {{
+            walk.position = NEIGHBORS_{d}D;  // every ring-2 cell is at least that far
+            return 0;
+        }}
         int entry = worley ? worley_order_{d}d(walk.position) : {optimal_entry};
         walk.position += 1;
 {decode}
         if (worley || (entry & PRIMARY_FLAG)) {{
-            if (nth_value(settings.n, nearest) <= neighbor_gap_{d}d(settings, query, {_names(d, "offset_")})) {{
+            float gap = worley ? worley_gap_{d}d(settings, query, {_names(d, "offset_")})
+                : neighbor_gap_{d}d(settings, query, {_names(d, "offset_")});
+            if (nth_value(settings.n, nearest) <= gap) {{
                 if (worley)
                     continue;
                 walk.position = NEIGHBORS_{d}D;  // no later neighbor can be nearer
@@ -1191,7 +1213,7 @@ int next_cell_{d}d(CellularSettings settings, Query query, Nearest nearest, outp
             level = query.level;
             return 1;
         }}
-        walk.phase = nth_value(settings.n, nearest) > chebyshev_bound(settings, query.outside)
+        walk.phase = nth_value(settings.n, nearest) > query.outside
             ? WALK_RINGS : WALK_DONE;
     }}
     if (walk.phase == WALK_RINGS) {{
@@ -1252,8 +1274,8 @@ Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "
 {_axes(d, lambda a: f"    query.gap_minus1_{a} = axis_value(settings, leaf_local_{a} * size);")}
 {_axes(d, lambda a: f"    query.gap_plus1_{a} = axis_value(settings, (1.0 - leaf_local_{a}) * size);")}
 {_axes(d, lambda a: f"    query.gap_plus2_{a} = axis_value(settings, (2.0 - leaf_local_{a}) * size);")}
-    query.outside = {outside} * size;
-    query.margin = {_nested("min", [f"min(query.local_{a}, 1.0 - query.local_{a})" for a in AXES[:d]])};
+    query.outside = {outside};
+{"" if uniform else f"    query.ring2_gap = {_nested('min', [f'min(query.gap_minus2_{a}, query.gap_plus2_{a})' for a in AXES[:d]])};" + chr(10)}    query.margin = {_nested("min", [f"min(query.local_{a}, 1.0 - query.local_{a})" for a in AXES[:d]])};
     return query;
 }}
 
@@ -1366,6 +1388,16 @@ float gap_term(int offset, float minus2, float minus1, float plus1, float plus2)
         : (offset == 2 ? plus2 : (offset == -2 ? minus2 : 0.0)));
 }
 
+// gap_term by blends, for Worley's order: its 3^d - 1 tests a query made the ?: chain's
+// jump table a fifth of its time; the optimal order's few stop tests run faster with
+// the chain (docs/performance.md).
+float blended_gap_term(int offset, float minus2, float minus1, float plus1, float plus2)
+{
+    float outer = float(offset == 2 || offset == -2);
+    float side = offset > 0 ? mix(plus1, plus2, outer) : mix(minus1, minus2, outer);
+    return offset == 0 ? 0.0 : side;
+}
+
 """
 
 
@@ -1425,6 +1457,16 @@ def _code_constants() -> str:
     return "".join(lines) + "\n"
 
 
+def _worley_ring1(d: int) -> int:
+    """How many of Worley's order's first entries are ring 1 (the 3^d block's); the rest
+    are ring 2."""
+    T = tables(d)
+    rings = [max(abs(int(c)) for c in T.neighbors[i]) for i in T.worley_order]
+    count = 3 ** d - 1
+    assert rings == [1] * count + [2] * (len(rings) - count), "Worley's order: ring 1 first"
+    return count
+
+
 def _constants() -> str:
     defines = [
         ("UNIT", "(1.0 / 16777216.0)", "hash ints are in [0, 2^24): exact floats in [0, 1)"),
@@ -1448,7 +1490,9 @@ def _constants() -> str:
         ("TWO_PASS_QUERY", 2, "a second query at the nearest point (N-Sphere Radius)"),
         ("BLENDER_EDGE_SEPARATION", "1e-4", "Blender's Distance to Edge skips points this close"),
     ] + [(f"NEIGHBORS_{d}D", tables(d).n_neighbors, "size of the radius-2 neighborhood" if d == 2 else "")
-         for d in DIMENSIONS]
+         for d in DIMENSIONS] + [
+        (f"WORLEY_RING1_{d}D", _worley_ring1(d), "Worley's order: ring 1 first, then ring 2" if d == 1 else "")
+        for d in DIMENSIONS]
     return "".join(f"#define {name} {value}" + (f"  // {why}" if why else "") + "\n"
                    for name, value, why in defines) + "\n"
 

@@ -15,8 +15,9 @@ Traversal of one query q (in cell units, q = Vector * Scale):
    size). A neighbor whose ancestor is a coarser leaf contributes that leaf's point (once:
    a point already among the n best is not inserted again); a neighbor that splits is
    searched depth first, children in depth order, skipping boxes farther than F_n.
-3. Exactness: if F_n exceeds the Chebyshev distance to everything outside the radius-2
-   neighborhood (the 2^d corners and ring 3), search level-0 cells ring by ring (with the
+3. Exactness: if F_n exceeds the metric value of the gap to everything outside the
+   radius-2 neighborhood (the 2^d far corners, +-2 on every axis, and the slabs at +-3;
+   since 1.3.0, before a Chebyshev bound of it), search level-0 cells ring by ring (with the
    metric's own box distance) until the ring's lower bound reaches F_n. Each level-0
    cell holds at least one point, so F_n < 2 d^(1/p) and at most floor(2 d^(1/p)) + 2
    rings are needed: the search is bounded.
@@ -384,9 +385,17 @@ def _search_one(P, q, worley, exact, T, B, S):
             _visit_neighbor(P, q, x, level, depth_orders[nid], frame, B, path,
                             next_child, ancestor)
 
-    # 3. exactness: level-0 cells ring by ring (1D: the neighborhood is all of -2..2)
-    outside = (2.5 - a[0] if d == 1 else min(1.5 - a[d - 1], 2.5 - a[0])) * size
-    if not exact or best[P.n - 1] <= from_chebyshev(P, outside):
+    # 3. exactness: level-0 cells ring by ring, once F_n exceeds the metric value below
+    # which nothing outside the neighborhood is: the slabs at offset +-3 of some axis, and
+    # (not in 1D, where the neighborhood is all of -2..2) the far corners, +-2 on every axis
+    outside = kernels.term(P, (2.5 - a[0]) * size)
+    if d > 1:
+        corners = 0.0
+        for k in range(d):
+            corners = kernels.combine(P, corners, min(kernels.term(P, (1.0 + u[k]) * size),
+                                                      kernels.term(P, (2.0 - u[k]) * size)))
+        outside = min(outside, corners)
+    if not exact or best[P.n - 1] <= outside:
         return
     ctx[PHASE] = 1
     m0 = 1.0

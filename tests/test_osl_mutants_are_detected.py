@@ -19,9 +19,12 @@ MUTANTS = {
                           "        4194323, 4202522, 65563, 4206602, 61451,",
                           "int region_order_2d(int i)\n{\n    int table[160] = {\n"
                           "        4194323, 4202522, 65563, 4206602, 4206602,"),
-    "stop condition": (
-        "if (nth_value(settings.n, nearest) <= neighbor_gap_2d(settings, query, offset_x, offset_y)) {",
-        "if (nth_value(settings.n, nearest) <= 2.0 * neighbor_gap_2d(settings, query, offset_x, offset_y)) {"),
+    "stop condition": (": neighbor_gap_2d(settings, query, offset_x, offset_y);",
+                       ": 2.0 * neighbor_gap_2d(settings, query, offset_x, offset_y);"),
+    # Worley's order skips ring 2 once F_n is within its gap (made 4 times too eager)
+    "worley ring 2": ("<= query.ring2_gap) {", "<= 4.0 * query.ring2_gap) {"),
+    # the rings entered only when F_n exceeds the bound of everything outside (too high)
+    "ring entry": ("query.outside = min(", "query.outside = 4.0 * min("),
     # the query's region: which row of the per-region order it reads
     "region row": ("query.row = (rank_code * 4 + query.flip_x + 2 * query.flip_y)",
                    "query.row = (rank_code * 4 + query.flip_y + 2 * query.flip_x)"),
@@ -39,8 +42,12 @@ MUTANTS = {
                        "radius = sqrt(is_p1 ? nearest.value_0 : nearest.value_1)"),
 }
 SECTION_2D = "// ---- 2D tables"  # where the 2D code starts (1D's comes first)
-# 2D, every feature and grid, octaves, and a finely split adaptive grid for Smooth F1
+# 2D, every feature and grid, Worley's order, Manhattan, octaves, and a finely split
+# adaptive grid for Smooth F1
 COMBINATIONS = ([{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(8) for g in (0, 1)]
+                + [{"Dimensions": 2, "Feature": f, "Traversal": 1} for f in (0, 3)]
+                # Manhattan F3, F4: points the rings find (not under Euclidean in 2D)
+                + [{"Dimensions": 2, "Feature": f, "Metric": 1, "Grid": g} for f in (2, 3) for g in (0, 1)]
                 + [{"Dimensions": 2, "Feature": f, "Detail": 2.5} for f in (0, 6)]
                 + [{"Dimensions": 2, "Feature": 5, "Grid": 1, "MaxDepth": 3,
                     "SplitProbability": 0.7, "Scale": 1.0}])
