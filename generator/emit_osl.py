@@ -857,9 +857,13 @@ def _dimension_osl(d: int, core: bool = False, uniform: bool = False) -> str:
     # a far corner cell (offsets +-2 on every axis: at least 1 + min(u, 1 - u) on each). 1D:
     # all of -2..2 is in it, no corners.
     slabs = f"axis_value(settings, (2.5 - {_nested('max', [f'half_{a}' for a in AXES[:d]])}) * size)"
-    corners = f"combine_terms_{d}d(settings, " + ", ".join(
-        f"min(query.gap_minus2_{a}, query.gap_plus2_{a})" for a in AXES[:d]) + ")"
+    corners = f"combine_terms_{d}d(settings, {_names(d, 'ring2_')})"
     outside = slabs if d == 1 else f"min({corners},\n        {slabs})"
+    # (not the uniform variant: it has neither rings nor Worley's order)
+    ring_bounds = "" if uniform else (
+        _axes(d, lambda a: f"    float ring2_{a} = min(query.gap_minus2_{a}, query.gap_plus2_{a});  // ring 2's gap along {a}") + "\n"
+        f"    query.ring2_gap = {_nested('min', [f'ring2_{a}' for a in AXES[:d]])};\n"
+        f"    query.outside = {outside};\n")
     ring_corner = "" if d == 1 else \
         " && !(" + _axes(d, lambda a: f"abs(offset_{a}) == 2", " && ") + ")"
     if core:
@@ -1123,26 +1127,23 @@ int next_subtree_leaf_{d}d(CellularSettings settings, Query query, Nearest neare
 }}
 
 """
-    blended = [t.replace("gap_term(", "blended_gap_term(") for t in gap_terms]
-    worley_gap = f"""
-// neighbor_gap_{d}d by blended_gap_term: Worley's order's test of every entry.
-float worley_gap_{d}d(CellularSettings settings, Query query, {_params(d, "int", "offset_")})
+    def gap_function(name: str, term: str, comment: str) -> str:
+        terms = [t.replace("gap_term(", term + "(") for t in gap_terms]
+        return f"""{comment}
+float {name}_{d}d(CellularSettings settings, Query query, {_params(d, "int", "offset_")})
 {{
     if (settings.metric == METRIC_CHEBYCHEV)
-        return {_nested("max", blended)};
-    return {" + ".join(blended)};
+        return {_nested("max", terms)};
+    return {" + ".join(terms)};
 }}
 """
-    gap = f"""// Metric value of the gap from the query to the neighbor at offset: Worley's test, and
-// for a primary neighbor the optimal order's threshold (the paper's equation 3).
-float neighbor_gap_{d}d(CellularSettings settings, Query query, {_params(d, "int", "offset_")})
-{{
-    if (settings.metric == METRIC_CHEBYCHEV)
-        return {_nested("max", gap_terms)};
-    return {" + ".join(gap_terms)};
-}}
-{"" if uniform else worley_gap}
-"""
+    gap = gap_function("neighbor_gap", "gap_term",
+                       "// Metric value of the gap from the query to the neighbor at offset: Worley's test, and\n"
+                       "// for a primary neighbor the optimal order's threshold (the paper's equation 3).")
+    if not uniform:
+        gap += "\n" + gap_function("worley_gap", "blended_gap_term",
+                                   "// neighbor_gap_{d}d by blended_gap_term: Worley's order's test of every entry.".format(d=d))
+    gap += "\n"
     walk_general = f"""// The next neighbor of the radius-2 neighborhood to visit, in the optimal order (stop
 // before a primary neighbor once F_n is within its threshold) or in Worley's order
 // (skip a neighbor once F_n is within its gap). 0 when the neighborhood is done.
@@ -1274,8 +1275,7 @@ Query prepare_query_{d}d(CellularSettings settings, {cell_params}, {_params(d, "
 {_axes(d, lambda a: f"    query.gap_minus1_{a} = axis_value(settings, leaf_local_{a} * size);")}
 {_axes(d, lambda a: f"    query.gap_plus1_{a} = axis_value(settings, (1.0 - leaf_local_{a}) * size);")}
 {_axes(d, lambda a: f"    query.gap_plus2_{a} = axis_value(settings, (2.0 - leaf_local_{a}) * size);")}
-    query.outside = {outside};
-{"" if uniform else f"    query.ring2_gap = {_nested('min', [f'min(query.gap_minus2_{a}, query.gap_plus2_{a})' for a in AXES[:d]])};" + chr(10)}    query.margin = {_nested("min", [f"min(query.local_{a}, 1.0 - query.local_{a})" for a in AXES[:d]])};
+{ring_bounds}    query.margin = {_nested("min", [f"min(query.local_{a}, 1.0 - query.local_{a})" for a in AXES[:d]])};
     return query;
 }}
 

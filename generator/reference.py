@@ -17,7 +17,7 @@ Traversal of one query q (in cell units, q = Vector * Scale):
    searched depth first, children in depth order, skipping boxes farther than F_n.
 3. Exactness: if F_n exceeds the metric value of the gap to everything outside the
    radius-2 neighborhood (the 2^d far corners, +-2 on every axis, and the slabs at +-3;
-   since 1.3.0, before a Chebyshev bound of it), search level-0 cells ring by ring (with the
+   until 1.3.0 a Chebyshev bound of it), search level-0 cells ring by ring (with the
    metric's own box distance) until the ring's lower bound reaches F_n. Each level-0
    cell holds at least one point, so F_n < 2 d^(1/p) and at most floor(2 d^(1/p)) + 2
    rings are needed: the search is bounded.

@@ -235,7 +235,9 @@ def measure(args) -> dict:
     shader = shader_identity(spec)
     scene_cfgs = C.scene_configs() if scenes_available() else []
     chosen = select(C.noise_configs(spec["nodes"], spec["nodes_4d"]) + scene_cfgs, args.only)
-    noise = C.with_variants([c for c in chosen if c["kind"] != "scene"], args.variants)
+    noise = [dict(c, source=spec["cellular_osl"]) if c["kind"] == "cellular" and spec.get("cellular_osl")
+             else c for c in chosen if c["kind"] != "scene"]
+    noise = C.with_variants(noise, args.variants)
     spec["configs"] = C.in_processes(noise, report.target_rows())
     out = run_all(spec)
     scene_results, scene_note = run_scenes(spec, [c for c in chosen if c["kind"] == "scene"])

@@ -4,7 +4,7 @@ a render's fixed cost grows with the materials in its process (docs/performance.
 from __future__ import annotations
 
 from renders.bench import configs as C
-from renders.bench import report
+from renders.bench import report, sources
 
 
 def _planned():
@@ -40,7 +40,6 @@ def test_a_row_is_netted_against_the_empty_of_its_own_process():
 
 
 def test_a_variant_row_runs_its_own_file_in_the_process_of_the_row_it_copies(tmp_path):
-    from renders.bench import sources
     osl = tmp_path / "experiment.osl"
     osl.write_text("shader experiment() {}")
     noise = C.with_variants(C.noise_configs(4, 1), {"try": str(osl)})
@@ -56,7 +55,6 @@ def test_a_variant_row_runs_its_own_file_in_the_process_of_the_row_it_copies(tmp
 
 
 def test_optimal_over_worley_compares_the_orders_in_one_variant_and_one_process():
-    from renders.bench import sources
     planned = {c["name"]: c for c in _planned()}
     measured = [m for m in report.MEASUREMENTS if m[1] in planned and m[2] in planned]
     assert len(measured) == len(report.MEASUREMENTS) == 10

@@ -46,7 +46,8 @@ def script_group(name: str, source: str, settings: tuple[str, ...]):
 _GROUPS: dict = {}  # by kind, or by source file for Cellular Noise
 
 
-def _group(kind: str, cfg: dict | None = None):
+def _group(cfg: dict):
+    kind = cfg["kind"]
     if kind == "cellular":
         source = cellular_source(cfg)
         if source not in _GROUPS:
@@ -61,7 +62,7 @@ def _group(kind: str, cfg: dict | None = None):
 def _group_node(nt, cfg: dict):
     node = nt.nodes.new("ShaderNodeGroup")
     values = cfg.get("inputs") or {"Dimensions": cfg["dims"], "Feature": cfg["feature"]}
-    node.node_tree = _group(cfg["kind"], cfg)
+    node.node_tree = _group(cfg)
     for name, value in values.items():
         node.inputs[name].default_value = value
     return node.inputs["Vector"], node.inputs["W"], node.outputs[cfg.get("output", "Distance")]

@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import bpy
 
-from renders.bench import graph, sources
+from renders.bench import graph
 from renders.bench.configs import JIT_COPIES, tiny_percentage
 
 
@@ -67,8 +66,6 @@ def run(spec: dict) -> dict:
     """Build and time `spec["configs"]` (all of one shading system); return per
     configuration its first render ('first') and its timed renders ('times')."""
     graph.prepare_script_compiler()
-    if spec.get("cellular_osl"):
-        sources.SOURCES["cellular"] = Path(spec["cellular_osl"])
     configs = spec["configs"]
     scenes = {s: TimingScene(s, spec) for s in sorted({c["system"] for c in configs})}
     results = {}
