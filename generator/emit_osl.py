@@ -723,7 +723,7 @@ void second_pass_{d}d(CellularSettings settings, Query query, {cell_params}, int
     float size = level_size(level);
     if (settings.two_pass == TWO_PASS_QUERY) {{
 {_axes(d, lambda a: f"        home_{a} = cell_{a} >> level;")}
-{_axes(d, lambda a: f"        local_{a} = (float(cell_{a} - (home_{a} << level)) + jitter_{a}) * size;")}
+{_axes(d, lambda a: f"        local_{a} = min((float(cell_{a} - (home_{a} << level)) + jitter_{a}) * size, LOCAL_MAX);")}
         set_bound(BIG, nearest);
         nearest.level_0 = -1;
         nearest.level_1 = -1;
@@ -744,6 +744,14 @@ void second_pass_{d}d(CellularSettings settings, Query query, {cell_params}, int
 """
 
 
+def _local_coordinates(d: int) -> str:
+    """The query's level-0 cell (home) and its place in it (local), in [0, 1) on every axis."""
+    return "\n".join([
+        "    // x - floor(x) is 1.0 in float32 for -2^-25 < x < 0: kept below 1, as the cell needs",
+        _axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));"),
+        _axes(d, lambda a: f"    float local_{a} = min(coord_{a} - float(home_{a}), LOCAL_MAX);")])
+
+
 def _cellular_function(d: int, core: bool) -> str:
     """cellular_{d}d: the query's n nearest points and the outputs (of one octave)."""
     nearest_init = NEAREST_INIT
@@ -754,8 +762,7 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
                   output float distance, output color cell_color, output point position,
                   output float position_w, output float random, output float radius)
 {{
-{_axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));")}
-{_axes(d, lambda a: f"    float local_{a} = coord_{a} - float(home_{a});")}
+{_local_coordinates(d)}
     Nearest nearest = {{ {nearest_init} }};
     Query query = prepare_query_{d}d(settings, {_names(d, "home_")}, {_names(d, "local_")});
     search_{d}d(settings, query, nearest);
@@ -783,8 +790,7 @@ void cellular_{d}d(CellularSettings settings, {_params(d, "float", "coord_")},
         radius = 0.0;
         return;
     }}
-{_axes(d, lambda a: f"    int home_{a} = int(floor(coord_{a}));")}
-{_axes(d, lambda a: f"    float local_{a} = coord_{a} - float(home_{a});")}
+{_local_coordinates(d)}
     Nearest nearest = {{ {nearest_init} }};
     int {cells}, level;
     float {_names(d, "jitter_")};
@@ -1476,6 +1482,7 @@ def _constants() -> str:
         ("SALT_COLOR", hashes.SALT_COLOR, ""),
         ("SALT_RANDOM", hashes.SALT_RANDOM, ""),
         ("BIG", "1e30", "no point yet"),
+        ("LOCAL_MAX", "(1.0 - 1.0 / 16777216.0)", "the largest float below 1"),
         ("OFFSET_MASK", (1 << OFFSET_BITS) - 1, "an order entry: offset + 2 per axis in 3 bits"),
         ("OFFSET_BIAS", 2, ""),
         ("NEIGHBOR_ID_SHIFT", NEIGHBOR_ID_SHIFT, "and the neighbor id above them"),

@@ -2,7 +2,9 @@
 
 Independent of the traversal tables, orders, thresholds and ring search; it shares only
 the grid's definition (splits, feature points, box values in ``kernels``) with the
-reference. For each query:
+reference. For each query, placed where the shader places it (``reference.located``: the
+local coordinate in its cell rounded to float32 and kept below 1, a shift of at most 6e-8
+cells; the answer is exact for that point):
 1. an upper bound U on F_n: the n-th smallest value of n actual points, one leaf in
    each level-0 cell of the 3^d block around q (in 1D the 5 cells around q);
 2. every level-0 cell whose box value is <= U (the box of any nearer point is nearer
@@ -24,7 +26,7 @@ from .kernels import MAX_D, box_value, point_value, splits
 from .kernels import MINKOWSKI
 from .reference import (BLENDER_EDGE_SEPARATION, BLENDER_HASHES, CHEBYSHEV,
                         DISTANCE_TO_EDGE, EUCLIDEAN, MANHATTAN, N_SPHERE_RADIUS, Settings,
-                        n_searched)
+                        located, n_searched)
 
 
 # A box's value and the value of a point on its boundary (Blender's placement puts points
@@ -177,7 +179,7 @@ def _all(P, qs, best, cells, levels, visits):
 
 def brute_force(q: np.ndarray, s: Settings):
     """(best metric values (m, n), cells (m, n, d), levels (m, n), oracle visits (m,))."""
-    q = np.ascontiguousarray(q, dtype=np.float64)
+    q = np.ascontiguousarray(located(q))
     m, d = q.shape
     n = n_searched(s.feature)
     best = np.empty((m, n))
@@ -339,7 +341,7 @@ def _features(P, qs, feature, smoothness, separation, distance, color, point, ra
 def brute_force_feature(q: np.ndarray, s: Settings) -> dict:
     """Smooth F1, Distance to Edge or N-Sphere Radius (settings s, sanitised) at q:
     distance, color, point (level-0 cell units), random, radius, and tie (F1 = F2)."""
-    q = np.ascontiguousarray(q, dtype=np.float64)
+    q = np.ascontiguousarray(located(q))
     m, d = q.shape
     out = {"distance": np.zeros(m), "color": np.zeros((m, 3)), "point": np.zeros((m, d)),
            "random": np.zeros(m), "radius": np.zeros(m), "tie": np.zeros(m, np.bool_)}

@@ -122,6 +122,21 @@ def query_points(vectors, w, s: Settings) -> np.ndarray:
     return np.clip(q, -COORD_LIMIT, COORD_LIMIT).astype(np.float64)
 
 
+# The largest float32 below 1: the shader's LOCAL_MAX.
+LOCAL_MAX = float(np.nextafter(np.float32(1.0), np.float32(0.0)))
+
+
+def located(q: np.ndarray) -> np.ndarray:
+    """Query points (cell units) where the shader puts them: in the level-0 cell floor(q)
+    at the local coordinate q - floor(q) rounded to float32, as the shader subtracts, and
+    kept below 1 (in float32 it is exactly 1.0 for -2^-25 < q < 0, a renderer's coordinate
+    a hair below an integer plane). The traversal and its tables need local in [0, 1)."""
+    q = np.asarray(q, dtype=np.float64)
+    cell = np.floor(q)
+    local = np.minimum((q - cell).astype(np.float32), np.float32(LOCAL_MAX))
+    return cell + local.astype(np.float64)
+
+
 class Metric:
     """Distances of difference vectors in a metric, and metric values back to distances."""
 
@@ -561,8 +576,9 @@ def _features_all(P, qs, worley, exact, T, feature, smoothness, separation, once
 
 def search(q: np.ndarray, s: Settings, *, exact: bool = True, n: int | None = None) -> Search:
     """Run the traversal of settings s (already sanitised) for query points q (m, d);
-    n: how many nearest points (default: the feature's)."""
-    q = np.ascontiguousarray(q, dtype=np.float64)
+    n: how many nearest points (default: the feature's). Each query is searched from
+    where the shader puts it (``located``)."""
+    q = np.ascontiguousarray(located(q))
     m, d = q.shape
     n = n or n_searched(s.feature)
     P = kernels.params(s, n)
@@ -586,8 +602,9 @@ def two_pass(q: np.ndarray, s: Settings, *, exact: bool = True,
     """Smooth F1, Distance to Edge or N-Sphere Radius of settings s (sanitised) at q:
     distance, color, point (level-0 cell units), random, radius, visits.
     count_coarse_leaves_once=False drops the rule that counts a coarse leaf of the
-    adaptive grid once in Smooth F1's fixed-radius pass (a test shows it matters)."""
-    q = np.ascontiguousarray(q, dtype=np.float64)
+    adaptive grid once in Smooth F1's fixed-radius pass (a test shows it matters).
+    Each query is searched from where the shader puts it (``located``)."""
+    q = np.ascontiguousarray(located(q))
     m, d = q.shape
     P = kernels.params(s, n_searched(s.feature))
     out = {"distance": np.zeros(m), "color": np.zeros((m, 3)), "point": np.zeros((m, d)),

@@ -24,6 +24,7 @@ import pytest
 import generator.reference  # noqa: F401 (a broken reference fails this suite, never skips it)
 from bpy_runner import REPO
 from cycles_probe import SHADER_PATH, compare, compare_all, probe, settings_of
+from near_integers import near_integers
 
 EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
 SAMPLE_QUERIES = 200
@@ -272,19 +273,28 @@ def far_combinations() -> list:
                                                              (5 + (d + g) % 3, 0))]
 
 
+def off_integers(n: int, seed: int, scale: float) -> np.ndarray:
+    """Vector and W whose cell coordinates (times ``scale``, a power of two) are a few
+    float32 ulps off an integer, on one axis or all (tests/near_integers.py)."""
+    return near_integers(np.random.default_rng(seed), n, 4) / np.float32(scale)
+
+
 @pytest.fixture(scope="module")
 def hard_places():
-    """One render: the hard combinations on faces and corners, then the far queries."""
+    """One render: the hard combinations on faces and corners, then the far queries,
+    then the hard combinations a few ulps off the integers."""
     near, far = hard_combinations(), far_combinations()
     queries = np.concatenate([
         np.broadcast_to(on_faces_and_corners(HARD_QUERIES, seed=21), (len(near), HARD_QUERIES, 4)),
-        np.broadcast_to(far_from_the_origin(HARD_QUERIES, seed=22), (len(far), HARD_QUERIES, 4))])
-    result = probe(near + far, queries)
+        np.broadcast_to(far_from_the_origin(HARD_QUERIES, seed=22), (len(far), HARD_QUERIES, 4)),
+        np.stack([off_integers(HARD_QUERIES, 23, c["Scale"]) for c in near])])
+    result = probe(near + far + near, queries)
 
     def part(rows: slice):
         return dataclasses.replace(result, combinations=result.combinations[rows],
                                    values=result.values[rows])
-    return part(slice(0, len(near))), part(slice(len(near), None))
+    return (part(slice(0, len(near))), part(slice(len(near), len(near) + len(far))),
+            part(slice(len(near) + len(far), None)))
 
 
 @pytest.mark.slow
@@ -311,6 +321,13 @@ def test_faces_corners_and_extreme_randomness_agree_with_reference(hard_places):
 
 
 @pytest.mark.slow
+def test_queries_a_few_ulps_off_an_integer_agree_with_reference(hard_places):
+    """Where x - floor(x) rounds to 1 in float32 (-2^-25 < x < 0, a renderer's coordinate
+    of a flat object through the origin) and around every other integer."""
+    assert_all_agree(hard_places[2], record="off-integers", max_tie_fraction=1.0)
+
+
+@pytest.mark.slow
 def test_distances_stay_exact_at_1e5_cells(hard_places):
     """At 10^5 cells a float32 coordinate has a step of 0.008 cells: the shader is exact
     to 1e-4 there only if it computes distances relative to the cell, not the origin."""
@@ -334,7 +351,8 @@ def test_uniform_variant_agrees_with_reference_wherever_a_node_runs_it(variant):
     assert len(combos) >= 10
     queries = np.concatenate([random_queries(HARD_QUERIES, seed=31),
                               on_faces_and_corners(HARD_QUERIES, seed=32),
-                              far_from_the_origin(HARD_QUERIES, seed=33)])
+                              far_from_the_origin(HARD_QUERIES, seed=33),
+                              off_integers(HARD_QUERIES, seed=34, scale=4.0)])
     result = probe(combos, queries, shader_path=REPO / "osl" / variant.file)
     # Randomness 0 on faces and corners: equally near points (ties) are common there
     assert_all_agree(result, record=f"uniform-{variant.dimensions[0]}d", max_tie_fraction=1.0)

@@ -5,7 +5,8 @@ batch draws the other settings (stratified over the batches, so every range is c
 Minkowski exponent 0.5-16, depth 1-4, split probability 0.1-0.9, with and without a
 density gradient, every hash, Randomness 0 and 1 and between, Scale below and above 1,
 seeds) and mixes the hard places into its queries (cell faces and corners at every
-level, region boundaries, points just off a face, |coordinates| up to 10^5 cells).
+level, region boundaries, points just off a face, points a few float32 ulps off an integer
+(tests/near_integers.py), |coordinates| up to 10^5 cells).
 ``make test`` runs a sample; ``make test-exhaustive`` (CELLULAR_EXHAUSTIVE=1) runs the
 same tests with 10^5 queries each (CELLULAR_EXHAUSTIVE_QUERIES=N to size it) and
 writes one result per case to tests/out/exhaustive/ for the README table.
@@ -26,6 +27,7 @@ from generator.oracle import brute_force, brute_force_feature
 from generator.reference import Settings, query_points, sanitize, search
 from generator.stats import random_queries
 from generator.tables import tables
+from near_integers import near_integers
 
 EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
 QUERIES = int(os.environ.get("CELLULAR_EXHAUSTIVE_QUERIES", "100000")) if EXHAUSTIVE else 240
@@ -95,7 +97,10 @@ def hard_queries(rng, count: int, d: int, depth: int) -> np.ndarray:
                                                      frac[:, :1], 1.0 - frac[:, :1])
     huge = kind == 5                                             # far from the origin
     q[huge] = rng.uniform(-1e5, 1e5, (huge.sum(), d))
-    return q.astype(np.float32).astype(np.float64)
+    q = q.astype(np.float32)
+    ulps = kind == 6                      # a few float32 ulps off an integer (a renderer's)
+    q[ulps] = near_integers(rng, int(ulps.sum()), d, -40, 40)
+    return q.astype(np.float64)
 
 
 # Blender's placement (Randomness x hash) at Randomness 0 puts points on cell corners,
@@ -300,3 +305,22 @@ def test_distance_to_edge_when_the_second_point_is_skipped():
     found = reference.two_pass(q, s)
     assert np.isclose(found["distance"][0], truth["distance"][0], rtol=1e-9, atol=1e-12), \
         (found["distance"][0], truth["distance"][0])
+
+
+def test_the_reference_places_a_query_in_its_cell_as_the_shader_does():
+    """In float32, x - floor(x) is 1.0 for -2^-25 < x < 0: the reference (and the oracle)
+    search from where the shader puts such a query, in the cell floor(x) with its local
+    coordinate kept below 1, at most a float32 ulp of 1 from x; elsewhere the float32
+    difference is exact, and the query stays where it is."""
+    rng = np.random.default_rng(12)
+    q = np.concatenate([near_integers(rng, 4000, 4), rng.uniform(-50, 50, (4000, 4)).astype(np.float32)])
+    q32 = q.astype(np.float32)
+    rounds_to_one = (q32 - np.floor(q32)) == np.float32(1.0)
+    assert rounds_to_one.any()  # the float32 fact the shader guards against
+    placed = reference.located(q.astype(np.float64))
+    cell, local = np.floor(placed), placed - np.floor(placed)
+    assert np.array_equal(cell, np.floor(q32)) and (local >= 0).all() and (local < 1).all()
+    assert np.array_equal(local[rounds_to_one], np.full(rounds_to_one.sum(), reference.LOCAL_MAX))
+    assert np.abs(placed - q).max() <= 2.0 ** -24
+    exact = q32 >= 0
+    assert np.array_equal(placed[exact], q[exact].astype(np.float64))
