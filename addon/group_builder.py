@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 
 import bpy
+from bpy.app.handlers import persistent
 
 from . import shader_source, shader_variants
 from .node_settings import get_settings, set_settings
@@ -21,8 +23,8 @@ from .osl_compiler import ShaderCompileError, compile_script_node, pragma_once_p
 from .recognise import (ADVANCED_PANEL, COORDINATES_NODE_NAME, COORDINATES_TEXT_NAME, ERROR_KEY,
                         SCRIPT_NODE_NAME, TEXT_HASH_KEY, TEXT_NAME, TREE_NAME, VERSION_KEY,
                         coordinates_node, find_socket, has_menu_sockets, interface_socket,
-                        is_cellular_tree, iter_cellular_nodes, script_node, tree_version,
-                        variant_nodes)
+                        is_cellular_tree, iter_cellular_nodes, iter_user_trees, script_node,
+                        tree_version, variant_nodes)
 from .vocabulary import DETAIL, DIMENSIONS, FEATURE, MENU_SETTINGS, OUTPUTS, VALUE_INPUTS
 
 # The helper shader's source, shipped next to this file; its Text in the file is named
@@ -429,8 +431,10 @@ def recompile_tree(tree) -> tuple[bool, str]:
 def reusable_tree():
     """A group of this file built from the current shipped shader, unedited and compiled.
 
-    A group built from another shader keeps its look: new nodes get a new group.
+    A group built from another shader keeps its look: new nodes get a new group. Copies
+    of a group that an append brought along are folded into it first (``merge_copies``).
     """
+    merge_copies()
     current, shipped = shader_source.addon_version(), shader_source.shipped_hash()
     for tree in bpy.data.node_groups:
         script = script_node(tree) if is_cellular_tree(tree) else None
@@ -439,3 +443,81 @@ def reusable_tree():
         if tree.get(TEXT_HASH_KEY) == shipped == shader_source.text_hash(script.script.as_string()):
             return tree
     return None
+
+
+# --- one group per file: the copies an append brings along go
+
+def _script_texts(tree) -> set:
+    return {node.script for node in tree.nodes if node.bl_idname == "ShaderNodeScript" and node.script}
+
+
+def _signature(tree):
+    """What makes two Cellular Noise groups interchangeable: the version and shader they
+    were built from, their interface, inside and the source of each Script node's Text;
+    None for a group with a missing or external Text (never merged)."""
+    texts = []
+    for node in tree.nodes:
+        if node.bl_idname == "ShaderNodeScript":
+            if node.mode != "INTERNAL" or node.script is None:
+                return None
+            texts.append((node.name, shader_source.text_hash(node.script.as_string())))
+    interface = tuple((item.item_type, item.name, getattr(item, "in_out", ""),
+                       getattr(item, "socket_type", ""), getattr(item, "identifier", ""))
+                      for item in tree.interface.items_tree)
+    return (tree.get(VERSION_KEY), tree.get(TEXT_HASH_KEY), bool(tree.get(ERROR_KEY)), interface,
+            len(tree.nodes), len(tree.links), tuple(sorted(texts)))
+
+
+def merge_copies(candidates=None) -> list[str]:
+    """Fold each Cellular Noise group that is a copy of another group of the file into
+    that one; return what was done.
+
+    A copy has the same ``_signature`` and Texts of its own with the same source: what
+    appending a converted material into a file that has the node brings along ('Cellular
+    Noise.001' and all its Texts again, 'cellular_noise.osl.001', ...). Its nodes then use
+    the other group, with their settings, values and links, and the copy and its Texts
+    are removed. A group sharing its Texts (a duplicate made on purpose) stays, as do
+    linked groups. ``candidates``: the groups that may go (default: any but the first by
+    name of its kind); the others are kept first.
+    """
+    local = [tree for tree in bpy.data.node_groups if is_cellular_tree(tree) and tree.library is None]
+    may_go = set(local) if candidates is None else set(candidates)
+    originals, done = {}, []
+    for tree in sorted(local, key=lambda t: (t in may_go, t.name)):
+        signature = _signature(tree)
+        original = originals.get(signature)
+        if signature is None or original is None or tree not in may_go or (
+                _script_texts(tree) & _script_texts(original)):
+            originals.setdefault(signature, tree)
+            continue
+        done.append(_fold(tree, original))
+    return done
+
+
+def _fold(copy, original) -> str:
+    name, texts = copy.name, _script_texts(copy)
+    instances = [(node, get_settings(node)) for node in _instances(copy)]
+    copy.user_remap(original)
+    for node, settings in instances:  # Menu items may differ in identifier: set by label
+        set_settings(node, **settings)
+    bpy.data.node_groups.remove(copy)
+    trees = [*iter_user_trees(), *(tree for tree in bpy.data.node_groups if is_cellular_tree(tree))]
+    in_use = set().union(*(_script_texts(tree) for tree in trees))
+    removed = sorted(text.name for text in texts - in_use)
+    for text_name in removed:
+        bpy.data.texts.remove(bpy.data.texts[text_name])
+    return (f"'{name}' was a copy of '{original.name}' (same version and shader): its "
+            f"{len(instances)} node(s) use '{original.name}' now; removed it and its {len(removed)} Texts")
+
+
+@persistent
+def on_blend_import_post(context, *_args):
+    """After an append or link: the Cellular Noise groups it appended that copy one of the
+    file are folded into that one (``merge_copies``), so the file keeps one group and one
+    set of shader Texts."""
+    appended = [item.id for item in context.import_items
+                if item.id_type == "NODETREE" and item.id is not None and item.id.library is None]
+    if not any(is_cellular_tree(tree) for tree in appended):
+        return
+    for message in merge_copies(appended):
+        print(f"Cellular Noise: {message}", file=sys.stderr, flush=True)

@@ -81,6 +81,8 @@ HANDLERS = (
     (bpy.app.handlers.load_post, on_load_post),
     (bpy.app.handlers.render_pre, on_render_pre),
     (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update_post),
+    # an append of a material that carries the node folds its copy of the group into ours
+    (bpy.app.handlers.blend_import_post, group_builder.on_blend_import_post),
 )
 
 

@@ -219,7 +219,9 @@ def replace_selected_voronoi(tree) -> tuple[list, list[str], list[str]]:
         name = node.name
         try:
             converted.append(voronoi_replace.replace_voronoi(node, changes))
-        except (voronoi_replace.VoronoiConversionError, api.ShaderCompileError, FileNotFoundError) as error:
+        except voronoi_replace.VoronoiConversionError as error:
+            errors.append(str(error))  # it names the node
+        except (api.ShaderCompileError, FileNotFoundError) as error:
             errors.append(getattr(error, "message", None) or f"'{name}': {error}")
     return converted, changes, errors
 

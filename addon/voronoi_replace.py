@@ -6,17 +6,25 @@ look in the editor (label, name, frame, location, width, mute), its texture mapp
 a Mapping node) and the keyframes and drivers on its inputs, and picks the hash of this
 Blender's Voronoi (Blender 5 on 5.x, Blender 4 on 4.x). What cannot be carried over
 unchanged is reported in words, never changed silently; what cannot be converted at all
-is refused before the file changes (``VoronoiConversionError``).
+is refused before the file changes (``VoronoiConversionError``): a node of a tree that is
+not a shader tree (Geometry Nodes, Compositor) or that is linked from a library.
+
+Where the picture does change although every value carries over, that is said too: the
+points where Blender's 3^d search misses a nearer point (Minkowski, Manhattan, F2; an
+estimate of how many, ``blender_miss_share``), which Cellular Noise gets right, and the
+settings it renders much slower than Blender's node.
 """
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 
 import bpy
 
 from .osl_compiler import ShaderCompileError
 from .recognise import find_socket
-from .vocabulary import VALUE_BY_PARAMETER, ValueInput, is_shown
+from .vocabulary import DISTANCE, EXPONENT_RANGE, VALUE_BY_PARAMETER, ValueInput, is_shown
 
 VORONOI_IDNAME = "ShaderNodeTexVoronoi"
 # Voronoi's inputs and outputs by name; ours carry the same names.
@@ -48,18 +56,23 @@ def replace_voronoi(node, changes: list | None = None):
     """Put a Cellular Noise node in the place of the Voronoi Texture ``node``; return it.
 
     Every value that renders differently in Cellular Noise (e.g. an Exponent below 0.5,
-    which it clamps) and everything that is dropped is described in a sentence appended
-    to ``changes`` (a list, if given). Raises VoronoiConversionError (nothing changed)
-    for what cannot be converted, ShaderCompileError if the shader does not compile.
+    which it clamps), everything that is dropped, the share of points where Blender's
+    3^d search was wrong (the converted node, exact, differs there) and a much slower
+    render (Minkowski, Manhattan) are described in sentences appended to ``changes`` (a
+    list, if given). Raises VoronoiConversionError (nothing changed) for what cannot be
+    converted (a node outside a shader tree, a tree linked from a library, a Normal
+    texture mapping), ShaderCompileError if the shader does not compile.
     """
     if not is_voronoi_node(node):
         raise TypeError(f"Cellular Noise: replace_voronoi needs a Voronoi Texture node "
                         f"({VORONOI_IDNAME}), not {getattr(node, 'bl_idname', node)!r}")
     notes = [] if changes is None else changes
     tree = node.id_data
-    refusal = _mapping_refusal(node)
+    refusal = _tree_refusal(tree) or _mapping_refusal(node)
     if refusal:
-        raise VoronoiConversionError(f"Cellular Noise: cannot convert '{node.name}': {refusal}")
+        raise VoronoiConversionError(f"Cellular Noise: replace_voronoi cannot convert '{node.name}': "
+                                     f"{refusal}")
+    search_notes = [f"'{node.name}': {note}" for note in (_miss_note(node), _speed_note(node)) if note]
     from . import api  # imports this module
     settings = dict(dimensions=node.voronoi_dimensions, feature=node.feature,
                     distance=node.distance, hash=blender_hash())
@@ -74,6 +87,7 @@ def replace_voronoi(node, changes: list | None = None):
     except Exception:
         tree.nodes.remove(new)
         raise
+    notes.extend(search_notes)
     name, active = node.name, tree.nodes.active == node
     select = node.select
     notes.extend(_retarget_animation(tree, node, new))
@@ -169,6 +183,236 @@ def _linked_note(value: ValueInput, settings) -> str:
     lo, hi = value.clamp
     return (f"{value.socket} is linked: Cellular Noise clamps its values to {lo:g}..{hi:g}, "
             "Voronoi does not")
+
+
+# --- what cannot be converted at all
+
+TREE_KINDS = {"GeometryNodeTree": "Geometry Nodes", "CompositorNodeTree": "Compositor",
+              "TextureNodeTree": "texture"}
+
+
+def _tree_refusal(tree) -> str:
+    """Why no node of ``tree`` can be converted (not a shader tree; read-only), or ''."""
+    if tree.bl_idname != "ShaderNodeTree":
+        kind = TREE_KINDS.get(tree.bl_idname, tree.bl_idname)
+        return (f"it is a node of the {kind} tree '{tree.name}'; Cellular Noise is a shader node "
+                "(Cycles OSL): replace_voronoi converts the Voronoi Texture nodes of shader trees "
+                "only (materials, worlds, lights and shader node groups)")
+    for datablock in (*_owners(tree), tree):
+        kind = "node group" if datablock.id_type == "NODETREE" else datablock.id_type.lower()
+        what = f"{kind} '{datablock.name}'"
+        if datablock.library is not None:
+            library = datablock.library
+            path = bpy.path.abspath(library.filepath, library=library.parent)
+            return (f"the {what} is linked from the library '{path}' and "
+                    "read-only here (a change would be lost when the file is saved); convert it in "
+                    "that file, or make it local first (e.g. Object > Relations > Make Local, or "
+                    "make_local() from Python)")
+        if not datablock.is_editable:
+            return f"the {what} is not editable here (a library override?); make it local first"
+    return ""
+
+
+# --- where the picture changes although every value carries over
+
+# Blender's Voronoi finds F1 and F2 among the 3^d cells around the query's cell; where a
+# nearer point lies farther out (Minkowski below 1 most, Manhattan, F2), ours, exact,
+# differs. How often is estimated by ``blender_miss_share``; said from this share on
+# (Euclidean F2 stays below it: about 1e-4 in 3D, 8.5e-5 in 2D, by tests/voronoi_truth.py).
+REPORTED_SHARE = 1e-4
+NTH = {"F1": 1, "F2": 2}
+WINDOWS = {2: "3×3", 3: "3×3×3", 4: "3×3×3×3"}
+# Estimate: queries per dimension (a 4D Minkowski 0.5 estimate takes ~0.5 s, cached), the
+# seed (the same estimate every time), far cells per numpy step.
+SHARE_QUERIES = {2: 40000, 3: 12000, 4: 4000}
+SHARE_SEED = 2026
+SHARE_CHUNK = 128
+
+
+def _metric(differences, distance: str, exponent: float):
+    """Distances of |difference| vectors (..., d), in the Voronoi metric ``distance``."""
+    if distance == "MANHATTAN":
+        return differences.sum(-1)
+    if distance == "CHEBYCHEV":
+        return differences.max(-1)
+    if distance == "MINKOWSKI":
+        return (differences ** exponent).sum(-1) ** (1.0 / exponent)
+    return ((differences * differences).sum(-1)) ** 0.5
+
+
+def _far_cells(dimensions: int, distance: str, exponent: float, reach: float):
+    """Offsets of the cells outside the 3^d window whose least distance from any query in
+    cell 0 (per axis the gap |offset| - 1, in the metric) is below ``reach``, with that
+    bound, nearest first."""
+    import numpy as np
+    span = min(math.ceil(reach), 24) + 1
+    gaps = np.array(list(itertools.product(range(span), repeat=dimensions)), np.float32)
+    bounds = _metric(gaps, distance, exponent)
+    offsets, offset_bounds = [], []
+    for gap, bound in zip(gaps.astype(int), bounds):
+        if bound < reach and gap.any():
+            axes = [(-1, 0, 1) if g == 0 else (-g - 1, g + 1) for g in gap]
+            for offset in itertools.product(*axes):
+                offsets.append(offset)
+                offset_bounds.append(bound)
+    order = np.argsort(np.array(offset_bounds, np.float32), kind="stable")
+    return (np.array(offsets, np.float32).reshape(-1, dimensions)[order],
+            np.array(offset_bounds, np.float32)[order])
+
+
+@functools.lru_cache(maxsize=64)
+def blender_miss_share(dimensions: int, nth: int, distance: str, exponent: float = 1.0,
+                       randomness: float = 1.0) -> float:
+    """Estimated share of lookups (one octave) for which Blender's Voronoi, searching the
+    3^d cells around the query's cell, gets F1 (``nth`` 1) or F2 (2) wrong: a nearer
+    point lies farther out. ``distance`` is a Voronoi metric identifier, ``exponent``
+    Minkowski's. Monte Carlo (fixed seed) over uniform points ``cell + randomness * U``,
+    made exact by visiting the far cells nearest first until none can hold a nearer one.
+    tests/test_replace_voronoi_reports.py checks it against a brute force on Blender's
+    own points (tests/voronoi_truth.py)."""
+    import numpy as np
+    rng = np.random.default_rng(SHARE_SEED)
+    spread = np.float32(min(max(randomness, 0.0), 1.0))
+
+    def distances(cells, queries):
+        points = cells[None] + spread * rng.random((len(queries), len(cells), dimensions), np.float32)
+        return _metric(np.abs(points - queries[:, None]), distance, exponent)
+
+    def nearest(candidates):
+        return np.sort(np.partition(candidates, nth - 1, axis=1)[:, :nth], axis=1)
+
+    queries = rng.random((SHARE_QUERIES[dimensions], dimensions), np.float32)
+    window = np.array(list(itertools.product((-1, 0, 1), repeat=dimensions)), np.float32)
+    found = nearest(distances(window, queries))
+    blender = found[:, -1].copy()
+    cells, bounds = _far_cells(dimensions, distance, exponent, float(blender.max()))
+    pending = np.arange(len(queries))
+    for start in range(0, len(cells), SHARE_CHUNK):
+        pending = pending[found[pending, -1] > bounds[start]]
+        if not len(pending):
+            break
+        near = distances(cells[start:start + SHARE_CHUNK], queries[pending])
+        found[pending] = nearest(np.concatenate([found[pending], near], axis=1))
+    return float(np.mean(found[:, -1] < blender * np.float32(1.0 - 1e-6)))
+
+
+def _percent(share: float) -> str:
+    return f"{100.0 * share:.2g}%"
+
+
+def _input(node, name):
+    """(value, linked) of one of the Voronoi node's inputs."""
+    socket = find_socket(node.inputs, name)
+    return socket.default_value, socket.is_linked
+
+
+def _octaves(node):
+    """How many octaves Blender's node evaluates (Blender's rule), None when Detail is linked."""
+    detail, detail_linked = _input(node, "Detail")
+    roughness, roughness_linked = _input(node, "Roughness")
+    lacunarity, lacunarity_linked = _input(node, "Lacunarity")
+    if detail_linked or not math.isfinite(detail):
+        return None
+    detail = min(max(detail, 0.0), 15.0)
+    if detail == 0.0 or (not roughness_linked and roughness <= 0.0) or (
+            not lacunarity_linked and lacunarity == 1.0):  # Lacunarity 1: every octave the same
+        return 1
+    return math.ceil(detail) + 1
+
+
+def _miss_note(node) -> str:
+    """Where Blender's 3^d search is not exact for the node's settings, and so the
+    converted node, which is, renders differently: how often, or ''."""
+    dimensions, nth, distance = int(node.voronoi_dimensions[0]), NTH.get(node.feature), node.distance
+    if dimensions == 1 or nth is None:
+        return ""
+    exponent, exponent_linked = _input(node, "Exponent")
+    randomness, randomness_linked = _input(node, "Randomness")
+    assumed = []
+    if distance != "MINKOWSKI":
+        exponent = 1.0
+    elif exponent_linked:
+        exponent = EXPONENT_RANGE[0]
+        assumed.append(f"Exponent as {exponent:g}")
+    elif not EXPONENT_RANGE[0] <= exponent <= EXPONENT_RANGE[1]:
+        return ""  # clamped: the picture changes everywhere, which its own note says
+    if randomness_linked:
+        randomness = 1.0
+        assumed.append("Randomness as 1")
+    elif not math.isfinite(randomness):
+        return ""
+    randomness = min(max(randomness, 0.0), 1.0)
+    share = blender_miss_share(dimensions, nth, distance, float(exponent), float(randomness))
+    octaves = _octaves(node)
+    total = share if octaves in (None, 1) else 1.0 - (1.0 - share) ** octaves
+    if total < REPORTED_SHARE:
+        return ""
+    label = DISTANCE.choice(distance).label + (f", Exponent {exponent:g}" if distance == "MINKOWSKI" else "")
+    settings = f"{dimensions}D {node.feature}, {label}, Randomness {randomness:g}"
+    if octaves is None:
+        where = (f"in about {_percent(share)} of the lookups of each octave (Detail is linked: "
+                 "the more octaves, the more such points)")
+    elif octaves == 1:
+        where = f"at about {_percent(share)} of shading points"
+    else:
+        where = (f"in about {_percent(share)} of the lookups of each octave, so at about "
+                 f"{_percent(total)} of shading points over its {octaves} octaves")
+    if assumed:
+        where += f" (taking the linked {' and the linked '.join(assumed)})"
+    return (f"Blender's Voronoi searches only the {WINDOWS[dimensions]} cells around each point, which "
+            f"with these settings ({settings}) misses a nearer point {where}; Cellular Noise finds "
+            "the exact one, so the picture changes there")
+
+
+# How much longer Cellular Noise renders than Blender's Voronoi where its exact search
+# visits many more cells: measured in bpy 5.3 (Cycles CPU OSL, 4 nodes summed, 64^2 and
+# 128^2, 4 spp, persistent data, least CPU time of 2 renders after a warm-up, Dec. 2026,
+# on 2 cores shared with renders, so +-50 %). Minkowski at Exponent 0.5, per dimension
+# (Blender's own takes a fast path at exactly 0.5): 2D F1 3.4x, F2 6.1x; 3D F1 24-37x
+# (42x with Detail 2), F2 55x, Smooth F1 7x; 4D F1 530x, F2 780x. Just above 0.5: 3D F1
+# 5.3x at 0.52, 4.0x at 0.55, 1.9x at 0.6, 1.1x at 0.75. Manhattan (and Minkowski 1):
+# 0.9-2.4x (2D F2 1.2x, 3D F1 1.4-2x, F2 1.4x, 4D F1 2.4x). Minkowski 1.5 and 3: faster
+# than Blender's (0.4-0.5x). Smooth F1 in 3D: Minkowski 0.5 7x, Manhattan 1.0x.
+SLOWER_AT_HALF = {2: "about 3-6×", 3: "about 25-55×", 4: "several hundred times (500-800×)"}
+SMOOTH_SLOWER_AT_HALF = {3: "about 7×"}
+
+
+def _slowdown(dimensions: int, feature: str, distance: str, exponent: float, exponent_linked: bool) -> str:
+    smooth = feature == "SMOOTH_F1"
+    if distance == "MANHATTAN" or (distance == "MINKOWSKI" and exponent == 1.0 and not exponent_linked):
+        return "" if smooth else "up to about 2.5×"
+    if distance != "MINKOWSKI":
+        return ""
+    at_half = (SMOOTH_SLOWER_AT_HALF.get(dimensions, "several times (7× measured in 3D)") if smooth
+               else SLOWER_AT_HALF[dimensions])
+    if exponent_linked:
+        return f"up to {at_half}"
+    if exponent <= EXPONENT_RANGE[0]:
+        return at_half
+    if exponent < 0.6:
+        return "about 4-5×"
+    return "up to about 2×" if exponent < 1.0 else ""
+
+
+def _speed_note(node) -> str:
+    """That the converted node renders much slower than Blender's, and about how much, or ''."""
+    settings = dict(dimensions=node.voronoi_dimensions, feature=node.feature)
+    if not is_shown(DISTANCE.shown_when, settings):  # the metric is not used
+        return ""
+    exponent, exponent_linked = _input(node, "Exponent")
+    dimensions = int(node.voronoi_dimensions[0])
+    factor = _slowdown(dimensions, node.feature, node.distance, exponent, exponent_linked)
+    if not factor:
+        return ""
+    label, measured = DISTANCE.choice(node.distance).label, "measured on the CPU in Blender 5.3"
+    if node.distance == "MINKOWSKI" and exponent_linked:
+        label, measured = f"{label} with a linked Exponent", f"at Exponent 0.5; {measured}"
+    elif node.distance == "MINKOWSKI":
+        label += f" at Exponent {max(exponent, EXPONENT_RANGE[0]):g}"
+    if node.feature == "SMOOTH_F1":
+        label = f"Smooth F1 with {label}"
+    return (f"Cellular Noise renders {dimensions}D {label} {factor} slower than Blender's Voronoi "
+            f"({measured}): its exact search visits many more cells")
 
 
 # --- texture and colour mapping (set in the Properties editor's texture tab)
@@ -302,12 +546,16 @@ def _retarget_animation(tree, old, new) -> list[str]:
     return notes
 
 
+def _owners(tree) -> list:
+    """The materials, worlds and lights whose node tree ``tree`` is (none for a group)."""
+    return [owner for collection in (bpy.data.materials, bpy.data.worlds, bpy.data.lights)
+            for owner in collection if owner.node_tree == tree]
+
+
 def _retarget_readers(tree, anim, paths):
     """Drivers of the tree that read the old node's inputs, through the tree itself or
     the material (world, light) it belongs to, read the new node's."""
-    owners = {tree: ""}
-    for collection in (bpy.data.materials, bpy.data.worlds, bpy.data.lights):
-        owners.update({owner: "node_tree." for owner in collection if owner.node_tree == tree})
+    owners = {tree: "", **{owner: "node_tree." for owner in _owners(tree)}}
     for driver_curve in anim.drivers:
         for variable in driver_curve.driver.variables:
             for target in variable.targets:

@@ -125,8 +125,12 @@ def test_values_used_differently_are_reported(facts):
     assert r["vector_linked"] is False  # Generated coordinates in both (tests/test_addon_node.py)
     assert r["one_d"]["dimensions"] == "1D" and r["one_d"]["feature"] == "DISTANCE_TO_EDGE"
     assert r["nodes"] == 6  # Emission, Output, Value, the 3 converted: no Mapping for 1D
+    # Exponent 0.25: no share of points where Blender's search misses (every point changes,
+    # as the first sentence says), but ours runs at 0.5, slower (tests/test_replace_voronoi_reports.py)
     assert r["changes"] == [
         "'Voronoi Texture': Exponent 0.25 is used as 0.5 by Cellular Noise (Voronoi uses 0.25)",
+        "'Voronoi Texture': Cellular Noise renders 3D Minkowski at Exponent 0.5 about 25-55× slower than "
+        "Blender's Voronoi (measured on the CPU in Blender 5.3): its exact search visits many more cells",
         "'Voronoi Texture.001': Lacunarity is linked: Cellular Noise clamps its values to 0..1000, "
         "Voronoi does not"]
 
