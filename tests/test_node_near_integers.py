@@ -14,7 +14,7 @@ the fix). Two checks:
   origin (rotated, or moved 1e-9 below z = 0) fed to the node, F1 to F4 at every pixel:
   each reported F_n must be the n-th smallest distance from its query to the union of the
   points the node reports anywhere in the image (a wrong walk shows up as a nearer point
-  that a neighbouring pixel reports).
+  that a neighbouring pixel reports); the same renders agree with the reference too.
 """
 from __future__ import annotations
 
@@ -169,11 +169,13 @@ def test_a_shader_that_lets_the_local_coordinate_reach_1_is_caught(tmp_path):
 # A plane through the origin as Cycles sees it: rotated (its z a few 1e-8 off 0), and
 # flat but moved 1e-9 below z = 0.
 PLANES = {"rotated": ((0.3, 0.2, 0.1), (0.0, 0.0, 0.0)), "below": ((0.0, 0.0, 0.0), (0.0, 0.0, -1e-9))}
-PLANE_PIXELS = 48
+PLANE_PIXELS = 64
+# the settings of the reproduction: the uniform and core variants, 3D and 4D
 PLANE_SETTINGS = [dict(dimensions="3D"), dict(dimensions="3D", distance="CHEBYCHEV"),
                   dict(dimensions="3D", distance="MANHATTAN"),
                   dict(dimensions="3D", distance="MANHATTAN", grid="ADAPTIVE"),
-                  dict(dimensions="4D"), dict(dimensions="4D", distance="MANHATTAN", grid="ADAPTIVE")]
+                  dict(dimensions="4D"), dict(dimensions="4D", distance="MANHATTAN"),
+                  dict(dimensions="4D", distance="MANHATTAN", grid="ADAPTIVE")]
 FEATURES = ("F1", "F2", "F3", "F4")
 UNION_TOLERANCE = 1e-4  # cell units: float32 distances of points a few cells away
 
@@ -233,3 +235,6 @@ def test_each_f_n_is_the_nth_nearest_of_the_points_the_node_reports(built_zip, p
             wrong[f"{distance} {settings.get('grid', 'UNIFORM')} {d}D F{f + 1}"] = int(bad.sum())
     assert len(wrong) == len(cases) and len(coords) > PLANE_PIXELS ** 2
     assert not any(wrong.values()), {k: v for k, v in wrong.items() if v}
+    # and the same renders against the reference model
+    failures = _failures(result)
+    assert not failures, f"{len(failures)} of {len(cases)} cases:\n" + "\n".join(failures)

@@ -36,9 +36,6 @@ from tests.probe.encoding import GROUPS, SELECTOR_OSL, layout
 
 # Each case is shaded in a square of this many pixels per selector group.
 PIXELS_PER_CASE = 16
-# Selector input that receives each group output (the group's "W" output is OutW there).
-SELECTOR_INPUT = {"Distance": "Distance", "Color": "Color", "Position": "Position",
-                  "W": "OutW", "Random": "Random"}
 PRINTED_DURING_RENDER = "printed_during_render.txt"
 
 
@@ -83,10 +80,10 @@ def _case_material(name, case, selector_text):
     """Material: fuzzed sources -> Cellular Noise node -> selector -> emission."""
     material, tree, emitted = cycles_scene.emission_material(name)
     node = addon.new_node(tree, **case.get("menus", {}))
-    select = probe_scene.script_node(tree.nodes, selector_text)
+    select = probe_scene.select_node_outputs(tree, node, selector_text, emitted)
     typed = {}
     for socket_name, spec in case.get("inputs", {}).items():
-        socket = _input(node, socket_name)
+        socket = probe_scene.node_input(node, socket_name)
         if "typed" in spec:
             socket.default_value = spec["typed"]
             read = socket.default_value
@@ -98,18 +95,7 @@ def _case_material(name, case, selector_text):
         tree.links.new(source, socket)
         if socket_name in ("Vector", "W"):  # echo the query the node saw
             tree.links.new(source, select.inputs[socket_name + "In"])
-    for output in node.outputs:
-        if output.name in SELECTOR_INPUT:
-            tree.links.new(output, select.inputs[SELECTOR_INPUT[output.name]])
-    group = probe_scene.attribute_node(tree.nodes, "cn_group").outputs["Fac"]
-    tree.links.new(group, select.inputs["Group"])
-    tree.links.new(select.outputs["Out"], emitted)
     return material, typed
-
-
-def _input(node, name):
-    # By iteration: names repeat between kinds and 5.x skips some in lookups by name.
-    return next(s for s in node.inputs if s.name == name)
 
 
 def _constant(tree, value: float):

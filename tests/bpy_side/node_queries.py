@@ -29,9 +29,6 @@ from tests.probe import bpy_side as probe_scene
 from tests.probe.encoding import GROUPS, SELECTOR_OSL
 
 MODULE = "bl_ext.user_default.cellular_noise"
-# Selector input that receives each group output (the group's "W" output is OutW there).
-SELECTOR_INPUT = {"Distance": "Distance", "Color": "Color", "Position": "Position",
-                  "W": "OutW", "Random": "Random", "Radius": "Radius"}
 
 
 def install(zip_path: str):
@@ -68,27 +65,16 @@ def _case_material(package, name, image, selector_text, case):
     material, tree, emitted = cycles_scene.emission_material(name)
     node = addon.new_node(tree, **case["menus"])
     for socket_name, value in case.get("values", {}).items():
-        _input(node, socket_name).default_value = value
+        probe_scene.node_input(node, socket_name).default_value = value
     vector, w = probe_scene.query_sockets(tree.nodes, tree.links, image)
-    tree.links.new(vector, _input(node, "Vector"))
-    tree.links.new(w, _input(node, "W"))
-    select = probe_scene.script_node(tree.nodes, selector_text)
+    tree.links.new(vector, probe_scene.node_input(node, "Vector"))
+    tree.links.new(w, probe_scene.node_input(node, "W"))
+    select = probe_scene.select_node_outputs(tree, node, selector_text, emitted)
     tree.links.new(vector, select.inputs["VectorIn"])
     tree.links.new(w, select.inputs["WIn"])
-    for output in node.outputs:
-        if output.name in SELECTOR_INPUT:
-            tree.links.new(output, select.inputs[SELECTOR_INPUT[output.name]])
-    group = probe_scene.attribute_node(tree.nodes, "cn_group").outputs["Fac"]
-    tree.links.new(group, select.inputs["Group"])
-    tree.links.new(select.outputs["Out"], emitted)
-    settings = dict(addon.get_settings(node), detail=_input(node, "Detail").default_value)
+    settings = dict(addon.get_settings(node), detail=probe_scene.node_input(node, "Detail").default_value)
     variant = variants.variant_for(settings).file
     return material, variant
-
-
-def _input(node, name):
-    # By iteration: names repeat between kinds and 5.x skips some in lookups by name.
-    return next(s for s in node.inputs if s.name == name)
 
 
 def object_coordinates(job_dir: str, size: int, rotation, offset) -> dict:

@@ -165,6 +165,30 @@ def _material(name, image, shader_text, selector_text, settings):
     return material
 
 
+# Where each output of a Cellular Noise node goes on the selector (the group's "W" output
+# is OutW there).
+SELECTOR_INPUT = {"Distance": "Distance", "Color": "Color", "Position": "Position",
+                  "W": "OutW", "Random": "Random", "Radius": "Radius"}
+
+
+def node_input(node, name):
+    """A group node's input by name, by iteration: names repeat between kinds and 5.x
+    skips some in lookups by name."""
+    return next(s for s in node.inputs if s.name == name)
+
+
+def select_node_outputs(tree, node, selector_text, emitted):
+    """The selector, fed by a Cellular Noise node's outputs and the face attribute of
+    its group, into ``emitted``; returns it (its VectorIn and WIn are the caller's)."""
+    select = script_node(tree.nodes, selector_text)
+    for output in node.outputs:
+        if output.name in SELECTOR_INPUT:
+            tree.links.new(output, select.inputs[SELECTOR_INPUT[output.name]])
+    tree.links.new(attribute_node(tree.nodes, "cn_group").outputs["Fac"], select.inputs["Group"])
+    tree.links.new(select.outputs["Out"], emitted)
+    return select
+
+
 def emit(nodes, links, socket):
     """socket -> Emission (strength 1) -> Material Output: the colour read back exactly."""
     emission = nodes.new("ShaderNodeEmission")
