@@ -3,7 +3,7 @@ PY   := .venv/bin/python
 PY45 := .venv-bpy45/bin/python
 ARGS ?=
 
-.PHONY: venv generate check package test test-exhaustive render update-references bench farm clean
+.PHONY: venv generate check package test test-eevee test-exhaustive render update-references bench farm clean
 
 venv:
 	@bash scripts/setup_env.sh
@@ -20,6 +20,12 @@ package: venv
 test: venv check package
 	$(PY) -m pytest tests
 	$(PY45) -m pytest tests -m bpy45
+
+# The fallback of engines without OSL in EEVEE (Mesa's software OpenGL here): a few
+# minutes per Blender version, seconds per render. .ci/run runs it after make test.
+test-eevee: venv package
+	$(PY) -m pytest tests/test_fallback_without_osl.py -m eevee
+	$(PY45) -m pytest tests/test_fallback_without_osl.py -m eevee
 
 # The exactness tests of make test with 10^5 queries per case (10^4 per OSL combination);
 # prints the README table from tests/out/exhaustive/. CELLULAR_EXHAUSTIVE_QUERIES=N sizes it.

@@ -22,20 +22,26 @@ def _compute_device_type(context) -> str:
     return getattr(getattr(cycles, "preferences", None), "compute_device_type", "NONE") or "NONE"
 
 
+# What a scene without OSL renders in the node's place (addon/fallback.py).
+FALLBACK_SHOWN = "Cellular Noise renders Blender's Voronoi Texture (approximate)"
+
+
 def scene_problems(scene, context=None) -> list[tuple[str, str]]:
-    """Why this scene's renders would show the node black; empty when it works."""
+    """Why this scene renders Blender's Voronoi in the node's place (no OSL); empty
+    when it runs the node's shader. Notices, not errors: the render is not black."""
     context = context or bpy.context
     problems = []
     if scene.render.engine != "CYCLES":
-        problems.append(("ERROR", f"Render engine is {scene.render.engine.replace('BLENDER_', '').title()}: "
-                                  "Cellular Noise is an OSL shader and only Cycles runs it"))
+        engine = scene.render.engine.replace("BLENDER_", "").replace("_NEXT", "").title()
+        shows = FALLBACK_SHOWN if "EEVEE" in scene.render.engine else "it renders no textures"
+        problems.append(("INFO", f"Render engine is {engine}, which does not run OSL: {shows}"))
         return problems
     if not scene.cycles.shading_system:
-        problems.append(("ERROR", "Cycles' Open Shading Language is off: Cellular Noise renders black"))
+        problems.append(("INFO", f"Cycles' Open Shading Language is off: {FALLBACK_SHOWN}"))
     backend = _compute_device_type(context)
     if scene.cycles.device == "GPU" and backend not in OSL_GPU_BACKENDS | {"NONE"}:
-        problems.append(("ERROR", f"GPU rendering with {backend}: OSL runs only on the CPU and with "
-                                  "OptiX; Cellular Noise renders black"))
+        problems.append(("INFO", f"GPU rendering with {backend}: OSL runs only on the CPU and with "
+                                 f"OptiX; {FALLBACK_SHOWN}"))
     return problems
 
 

@@ -17,7 +17,8 @@ import sys
 import bpy
 from bpy.app.handlers import persistent
 
-from . import shader_source, shader_variants
+from . import fallback, shader_source, shader_variants
+from .fallback import equals, math, mix
 from .node_settings import get_settings, set_settings
 from .osl_compiler import ShaderCompileError, compile_script_node, pragma_once_problem
 from .recognise import (ADVANCED_PANEL, COORDINATES_NODE_NAME, COORDINATES_TEXT_NAME, ERROR_KEY,
@@ -197,13 +198,31 @@ def build_internals(tree) -> tuple[bool, str]:
             outputs = _chosen_outputs(tree, variants, group_in, setting_sources)
         else:
             outputs = {output.parameter: script.outputs[output.parameter] for output in OUTPUTS}
-        for output in OUTPUTS:
-            tree.links.new(outputs[output.parameter], find_socket(group_out.inputs, output.socket))
+        # Blender's Voronoi wherever OSL does not run (addon/fallback.py)
+        inputs = {value.socket: find_socket(group_in.outputs, value.socket) for value in VALUE_INPUTS}
+        instead = fallback.build(tree, inputs, generated.outputs["Generated"], setting_sources,
+                                 tree.get(VERSION_KEY, ""))
+        runs_osl = coordinates.outputs["RunsOSL"]
+        for row, output in enumerate(OUTPUTS):
+            chosen = mix(tree, output.osl_type, runs_osl, instead[output.parameter],
+                         outputs[output.parameter], (1400, 600 - 200 * row))
+            tree.links.new(chosen, find_socket(group_out.inputs, output.socket))
+        for node in _instances(tree):
+            _set_unlinked_vector(node)
     for setting in MENU_SETTINGS:
         socket = interface_socket(tree, setting.socket)
         if socket.socket_type == "NodeSocketMenu":
             socket.default_value = setting.choice(setting.default).label
+    interface_socket(tree, "Vector").default_value = fallback.UNLINKED_VECTOR  # new instances
     return ok, message
+
+
+def _set_unlinked_vector(node):
+    """An instance's Vector holds fallback.UNLINKED_VECTOR, which the fallback reads as
+    'nothing linked' (its value is hidden, so no one set another on purpose)."""
+    socket = find_socket(node.inputs, "Vector")
+    if socket is not None and tuple(socket.default_value) != fallback.UNLINKED_VECTOR:
+        socket.default_value = fallback.UNLINKED_VECTOR
 
 
 def _link_inputs(tree, script, group_in, coordinates, setting_sources):
@@ -237,46 +256,8 @@ def _variant_scripts(tree):
     return made, True, ""
 
 
-# ShaderNodeMix data type and (A, B, result) socket indices, per OSL output type
-_MIX_SOCKETS = {"float": ("FLOAT", 2, 3, 0), "point": ("VECTOR", 4, 5, 1), "color": ("RGBA", 6, 7, 2)}
-
-
-def _node_math(tree, operation, a, b, location):
-    node = tree.nodes.new("ShaderNodeMath")
-    node.operation = operation
-    node.location = location
-    for socket, value in zip(node.inputs, (a, b)):
-        if isinstance(value, (int, float)):
-            socket.default_value = value
-        else:
-            tree.links.new(value, socket)
-    return node.outputs[0]
-
-
-def _node_mix(tree, osl_type, factor, a, b, location):
-    """a where factor is 0, b where it is 1 (Cycles folds a constant factor away)."""
-    data_type, a_index, b_index, result = _MIX_SOCKETS[osl_type]
-    node = tree.nodes.new("ShaderNodeMix")
-    node.data_type = data_type
-    node.blend_type = "MIX"
-    node.clamp_factor = False
-    node.clamp_result = False
-    node.location = location
-    tree.links.new(factor, node.inputs[0])
-    tree.links.new(a, node.inputs[a_index])
-    tree.links.new(b, node.inputs[b_index])
-    return node.outputs[result]
-
-
 def _kind(variant) -> str:
     return "uniform" if variant.uniform else ("core" if variant.core else "full")
-
-
-def _equals(tree, socket, code, location):
-    """1 where the socket's value is `code` (as ints), else 0."""
-    equal = _node_math(tree, "COMPARE", socket, code, location)
-    equal.node.inputs[2].default_value = 0.5  # COMPARE's epsilon: equal as ints
-    return equal
 
 
 def _takes_uniform(tree, setting_sources, location):
@@ -286,11 +267,11 @@ def _takes_uniform(tree, setting_sources, location):
     for row, (menu, allowed) in enumerate(shader_variants.UNIFORM_CHOICES):
         any_of = None
         for k, identifier in enumerate(allowed):
-            equal = _equals(tree, setting_sources[menu.parameter], menu.code(identifier),
+            equal = equals(tree, setting_sources[menu.parameter], menu.code(identifier),
                             (x + 180 * k, y - 180 * row))
-            any_of = equal if any_of is None else _node_math(tree, "MAXIMUM", any_of, equal,
+            any_of = equal if any_of is None else math(tree, "MAXIMUM", any_of, equal,
                                                              (x + 180 * k + 90, y - 180 * row))
-        result = any_of if result is None else _node_math(tree, "MULTIPLY", result, any_of,
+        result = any_of if result is None else math(tree, "MULTIPLY", result, any_of,
                                                           (x + 720, y - 180 * row))
     return result
 
@@ -305,16 +286,16 @@ def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
     extra_codes = shader_variants.EXTRA_FEATURE_CODES
     assert list(extra_codes) == list(range(min(extra_codes), max(extra_codes) + 1))
     x = 500
-    extra_feature = _node_math(tree, "MULTIPLY",
-                               _node_math(tree, "GREATER_THAN", feature, min(extra_codes) - 0.5, (x, -700)),
-                               _node_math(tree, "LESS_THAN", feature, max(extra_codes) + 0.5, (x, -880)),
-                               (x + 180, -760))
-    detail = _node_math(tree, "GREATER_THAN", find_socket(group_in.outputs, DETAIL.socket), 0.0, (x, -1060))
-    extras = _node_math(tree, "MAXIMUM", extra_feature, detail, (x + 360, -880))
+    extra_feature = math(tree, "MULTIPLY",
+                         math(tree, "GREATER_THAN", feature, min(extra_codes) - 0.5, (x, -700)),
+                         math(tree, "LESS_THAN", feature, max(extra_codes) + 0.5, (x, -880)),
+                         (x + 180, -760))
+    detail = math(tree, "GREATER_THAN", find_socket(group_in.outputs, DETAIL.socket), 0.0, (x, -1060))
+    extras = math(tree, "MAXIMUM", extra_feature, detail, (x + 360, -880))
     by_key = {(v.dimensions[0], _kind(v)): node for v, node in variants}
     default = DIMENSIONS.default_code  # also what a code naming no dimension means
     others = sorted({d for d, _kind_ in by_key} - {default})
-    is_dimension = {d: _equals(tree, dims, d, (x, -1240 - 180 * k)) for k, d in enumerate(others)}
+    is_dimension = {d: equals(tree, dims, d, (x, -1240 - 180 * k)) for k, d in enumerate(others)}
     uniform = _takes_uniform(tree, setting_sources, (x, -2000))
     chosen = {}
     for row, output in enumerate(OUTPUTS):
@@ -326,16 +307,16 @@ def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
         def core_or_uniform(d):
             if (d, "uniform") not in by_key:
                 return variant_output(d, "core")
-            return _node_mix(tree, output.osl_type, uniform, variant_output(d, "core"),
+            return mix(tree, output.osl_type, uniform, variant_output(d, "core"),
                              variant_output(d, "uniform"), (x + 400, y - 40 * d))
 
         per_dimension = {
-            d: _node_mix(tree, output.osl_type, extras, core_or_uniform(d), variant_output(d, "full"),
+            d: mix(tree, output.osl_type, extras, core_or_uniform(d), variant_output(d, "full"),
                          (x + 600, y - 40 * d))
             for d in [default] + others}
         result = per_dimension[default]
         for k, d in enumerate(others):
-            result = _node_mix(tree, output.osl_type, is_dimension[d], result, per_dimension[d],
+            result = mix(tree, output.osl_type, is_dimension[d], result, per_dimension[d],
                                (x + 800 + 200 * k, y))
         chosen[output.parameter] = result
     return chosen
@@ -501,6 +482,7 @@ def _fold(copy, original) -> str:
     for node, settings in instances:  # Menu items may differ in identifier: set by label
         set_settings(node, **settings)
     bpy.data.node_groups.remove(copy)
+    _remove_unused_fallback_parts()
     trees = [*iter_user_trees(), *(tree for tree in bpy.data.node_groups if is_cellular_tree(tree))]
     in_use = set().union(*(_script_texts(tree) for tree in trees))
     removed = sorted(text.name for text in texts - in_use)
@@ -508,6 +490,14 @@ def _fold(copy, original) -> str:
         bpy.data.texts.remove(bpy.data.texts[text_name])
     return (f"'{name}' was a copy of '{original.name}' (same version and shader): its "
             f"{len(instances)} node(s) use '{original.name}' now; removed it and its {len(removed)} Texts")
+
+
+def _remove_unused_fallback_parts():
+    """The fallback's inner groups that no group uses any more (a folded copy's)."""
+    while unused := [tree for tree in bpy.data.node_groups
+                     if tree.get(fallback.PART_KEY) and tree.users == 0 and tree.library is None]:
+        for tree in unused:
+            bpy.data.node_groups.remove(tree)
 
 
 @persistent

@@ -56,12 +56,12 @@ def on_load_post(*_args):
 
 @persistent
 def on_render_pre(scene, *_args):
-    """A render that cannot run the node says so in the log instead of going silently black."""
+    """A render that does not run the node's shader says in the log what it shows instead."""
     if not diagnostics.scene_uses_cellular_noise(scene):
         return
     for _level, message in diagnostics.scene_problems(scene):
-        log(f"scene '{scene.name}': {message}. Fix: Render Properties, or the "
-            "'Use Cycles OSL' button in the shader editor's sidebar (Node tab)")
+        log(f"scene '{scene.name}': {message}. For the node's own shader: Render Properties, or "
+            "the 'Use Cycles OSL' button in the shader editor's sidebar (Node tab)")
 
 
 @persistent

@@ -5,7 +5,7 @@ from __future__ import annotations
 import bpy
 from bpy.props import EnumProperty
 
-from . import api, diagnostics, group_builder, node_settings, recognise, voronoi_replace
+from . import api, diagnostics, fallback, group_builder, node_settings, recognise, voronoi_replace
 from .vocabulary import MENU_SETTINGS, is_shown
 
 ICONS = {"ERROR": "ERROR", "WARNING": "ERROR", "INFO": "INFO"}
@@ -182,6 +182,8 @@ class CELLULAR_NOISE_PT_node(bpy.types.Panel):
         for setting in MENU_SETTINGS:  # hidden as the node hides its socket (e.g. Distance in 1D)
             if is_shown(setting.shown_when, settings):
                 column.prop(node, _prop_name(setting))
+        if shown := fallback.differences(settings, bpy.app.version[0]):
+            layout.label(text=shown, icon="INFO")  # what Material Preview and EEVEE show
         problems = diagnostics.node_problems(node)
         if problems:
             _draw_problems(layout.box(), problems)
@@ -190,22 +192,25 @@ class CELLULAR_NOISE_PT_node(bpy.types.Panel):
         row.operator(CELLULAR_NOISE_OT_restore_shader.bl_idname, icon="LOOP_BACK")
 
 
+HEADER_NOTICE = "Cellular Noise: Voronoi preview (no OSL)"
+
+
 def draw_header_warning(self, context):
-    """A red reminder in the shader editor's header while the scene cannot run the node."""
+    """A notice in the shader editor's header while the scene shows Blender's Voronoi in
+    the node's place; one click turns Cycles OSL on."""
     if not _tree_uses_node(_edit_tree(context)) or not diagnostics.scene_problems(context.scene, context):
         return
     row = self.layout.row()
-    row.alert = True
-    row.operator(CELLULAR_NOISE_OT_enable_osl.bl_idname, text="Cellular Noise needs Cycles OSL", icon="ERROR")
+    row.operator(CELLULAR_NOISE_OT_enable_osl.bl_idname, text=HEADER_NOTICE, icon="INFO")
 
 
 def draw_add_menu_entry(self, context):
     self.layout.operator(CELLULAR_NOISE_OT_add_node.bl_idname, text="Cellular Noise", icon="TEXTURE")
 
 
-OSL_WARNING = ("Cellular Noise renders only in Cycles with Open Shading Language on (CPU, or "
-               "OptiX on the GPU): EEVEE, Workbench and the other GPU back ends no longer show "
-               "the converted material")
+OSL_WARNING = ("Cellular Noise runs its shader in Cycles with Open Shading Language on (CPU, or "
+               "OptiX on the GPU); EEVEE, Material Preview and the other GPU back ends render "
+               "Blender's Voronoi Texture in its place (approximate)")
 
 
 def _selected_voronoi_nodes(tree) -> list:
@@ -253,6 +258,9 @@ class CELLULAR_NOISE_OT_replace_voronoi(bpy.types.Operator):
         count = len(converted)
         self.report({"INFO"}, f"Converted {count} Voronoi Texture node{'s' * (count != 1)} to Cellular Noise")
         self.report({"WARNING"}, OSL_WARNING)
+        for node in converted:
+            if shown := fallback.differences(node_settings.get_settings(node), bpy.app.version[0]):
+                self.report({"WARNING"}, f"'{node.name}': {shown}")
         for message in changes:
             self.report({"WARNING"}, message)
         return {"FINISHED"}

@@ -73,3 +73,22 @@ install_slurm() {
   fi
 }
 install_slurm
+
+# --- Mesa's software OpenGL for EEVEE (tests/test_fallback_without_osl.py, make test-eevee) --
+# The pip bpy opens EGL; without a GPU, Mesa's llvmpipe renders EEVEE. Debian's packages,
+# installed only as root and only when missing; otherwise the EEVEE test fails saying why.
+install_mesa() {
+  dpkg -s libegl-mesa0 libgl1-mesa-dri libegl1 >/dev/null 2>&1 && return
+  command -v dpkg >/dev/null 2>&1 || return
+  if [ "$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1; then
+    echo "note: Mesa's EGL (libegl-mesa0, libgl1-mesa-dri) is missing and cannot be" \
+         "installed here (needs root and apt-get): make test-eevee will fail saying so"
+    return
+  fi
+  echo "installing libegl-mesa0 and libgl1-mesa-dri with apt-get (EEVEE without a GPU)"
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null 2>&1 ||
+    { apt-get update -q >/dev/null &&
+      DEBIAN_FRONTEND=noninteractive apt-get install -y -q libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null; } ||
+    echo "note: apt-get could not install Mesa's EGL: make test-eevee will fail saying so"
+}
+install_mesa

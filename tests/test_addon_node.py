@@ -93,14 +93,18 @@ def test_socket_edit_updates_hidden_sockets(facts):
     assert r == {"w_hidden_before": True, "w_hidden_after": False}
 
 
-def test_editor_warns_in_header_and_panel_while_osl_is_off(facts):
+def test_editor_says_in_header_and_panel_what_renders_while_osl_is_off(facts):
     r = facts["editor_drawing"]
     assert r["header_no_osl"] == [["operator", "scene.cellular_noise_enable_osl",
-                                   "Cellular Noise needs Cycles OSL", True]]
-    assert ["label", "Cycles' Open Shading Language is off: Cellular Noise renders black", "ERROR", True] \
-        in r["panel_no_osl"]
+                                   "Cellular Noise: Voronoi preview (no OSL)", False]]
+    assert ["label", "Cycles' Open Shading Language is off: Cellular Noise renders Blender's Voronoi "
+            "Texture (approximate)", "INFO", False] in r["panel_no_osl"]
     assert ["operator", "scene.cellular_noise_enable_osl", "", False] in r["panel_no_osl"]
     assert r["header_ok"] == []
+    # what Material Preview and EEVEE show in place of an adaptive MCG node, in one line
+    assert [e for e in r["panel_ok"] if e[0] == "label" and e[1].startswith("Without OSL")] == [
+        ["label", "Without OSL it shows uniform cells, the Blender %d pattern, not the Park-Miller "
+                  "MCG one" % bpy_version()[0], "INFO", False]]
     dropdowns = [entry for entry in r["panel_ok"] if entry[0] == "prop"]
     assert dropdowns == [["prop", "cellular_noise_dimensions", "4D"], ["prop", "cellular_noise_feature", "F1"],
                          ["prop", "cellular_noise_distance", "CHEBYCHEV"], ["prop", "cellular_noise_grid", "ADAPTIVE"],
@@ -152,9 +156,9 @@ def test_scale_zero_warns_and_renders_finite(facts):
 
 
 @pytest.mark.parametrize("function, problem, logged", [
-    ("workbench_scene", "Render engine is Workbench", "only Cycles"),
+    ("workbench_scene", "Render engine is Workbench", "does not run OSL"),
     ("osl_off_scene", "Open Shading Language is off", "Open Shading Language is off")])
-def test_scene_without_osl_warns_logs_and_is_fixed_in_one_click(facts, function, problem, logged):
+def test_scene_without_osl_says_what_renders_logs_and_is_fixed_in_one_click(facts, function, problem, logged):
     r = facts[function]
     assert problem in r["problems"][0]
     assert "Cellular Noise:" in r["log"] and logged in r["log"]
@@ -166,7 +170,7 @@ def test_gpu_back_end_without_osl_is_flagged_and_fixed(facts):
     r = facts["gpu_backends"]
     assert r["OPTIX"] == []
     assert r["CUDA"] == ["GPU rendering with CUDA: OSL runs only on the CPU and with OptiX; "
-                         "Cellular Noise renders black"]
+                         "Cellular Noise renders Blender's Voronoi Texture (approximate)"]
     assert r["device_after_fix"] == "CPU"
 
 

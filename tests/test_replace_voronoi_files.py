@@ -13,6 +13,7 @@ pytestmark = pytest.mark.bpy45
 SIDE = "tests.bpy_side.replace_voronoi_files"
 FUNCTIONS = ("linked_library", "non_shader_trees", "append_reuses_group")
 TEXTS = 13  # cellular_noise.osl, its 11 variants and cellular_noise_coordinates.osl
+PARTS = 4 + 4 * 5  # the fallback's inner groups: per dimension, and per dimension and Blender feature
 
 
 @pytest.fixture(scope="module")
@@ -56,19 +57,23 @@ def test_an_append_brings_the_group_and_texts_twice_without_the_handler(facts):
     """What Blender does by itself (the state the import handler and the next node fix)."""
     r = facts["append_reuses_group"]
     assert r["own"]["node_groups"] == 1 and r["own"]["texts"] == TEXTS
+    assert r["own"]["fallback_parts"] == PARTS
     assert r["appended_without_handler"]["node_groups"] == 2
     assert r["appended_without_handler"]["texts"] == 2 * TEXTS
+    assert r["appended_without_handler"]["fallback_parts"] == 2 * PARTS
 
 
 def test_the_next_node_folds_an_appended_copy_into_the_files_group(facts):
     r = facts["append_reuses_group"]
     assert r["after_next_node"]["node_groups"] == 1 and r["after_next_node"]["texts"] == TEXTS
+    assert r["after_next_node"]["fallback_parts"] == PARTS
 
 
 def test_the_import_handler_reuses_the_files_group_and_texts(facts):
     r = facts["append_reuses_group"]
     assert r["appended_with_handler"]["node_groups"] == 1
     assert r["appended_with_handler"]["texts"] == TEXTS
+    assert r["appended_with_handler"]["fallback_parts"] == PARTS
     assert r["groups"] == ["Cellular Noise"] and r["group"] == "Cellular Noise"
     assert not any(name.endswith((".001", ".002")) for name in r["texts"]), r["texts"]
     assert r["users"] == ["Cellular Noise"] * 4  # Own (two nodes), Rock and Rock.001

@@ -154,6 +154,22 @@ def materialx(dims: int, feature: int) -> dict:
                 system="osl", dims=dims, feature=feature)
 
 
+def node_name(dims: int, feature: int, fallback: bool) -> str:
+    inside = "Blender's Voronoi inside" if fallback else "no fallback inside"
+    return f"Cellular Noise node {dims}D {FEATURES[feature]} ({inside})"
+
+
+def node(dims: int, feature: int, fallback: bool) -> dict:
+    """The add-on's node itself (its group, the variant it picks), with the fallback to
+    Blender's Voronoi that engines without OSL render (addon/fallback.py), or a copy of
+    its group whose outputs bypass it: what the fallback costs under OSL."""
+    return dict(name=node_name(dims, feature, fallback), kind="node", system="osl", dims=dims,
+                feature=feature, output=output_of(feature), fallback=fallback)
+
+
+FALLBACK_ROWS = ((2, 0), (3, 0), (3, 1))  # (dimensions, feature) with and without the fallback
+
+
 def noise_configs(nodes: int, nodes_4d: int) -> list[dict]:
     """Every configuration of the main table except the production scenes, each with its
     node count, and an empty shader per shading system and node count."""
@@ -188,6 +204,7 @@ def _noise_configs() -> list[dict]:
     out += [cellular(3, 0, t, depth=k) for t in TRAVERSALS for k in DEPTHS]
     out += [blender(d, f, s) for s in ("osl", "svm") for d in dims_all for f in BLENDER_FEATURES]
     out += [materialx(d, f) for d in MATERIALX_DIMS for f in MATERIALX_FEATURES]
+    out += [node(d, f, fallback) for d, f in FALLBACK_ROWS for fallback in (True, False)]
     return out
 
 
@@ -256,7 +273,7 @@ def worley_counterpart(cfg: dict) -> str | None:
 
 def blender_counterpart(cfg: dict) -> str | None:
     """Name of Blender's Voronoi (OSL) with the same dimension and feature, if it has one."""
-    if cfg["kind"] not in ("cellular", "blender", "materialx") or (
+    if cfg["kind"] not in ("cellular", "blender", "materialx", "node") or (
             cfg["feature"] not in BLENDER_FEATURE_IDS):
         return None
     return blender_name(cfg["dims"], cfg["feature"], "osl", cfg.get("detail", 0))

@@ -12,7 +12,7 @@ import bpy
 
 from addon import osl_compiler
 from renders import cycles_scene
-from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS
+from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS, FEATURES
 from renders.bench.materialx import genosl_include_dir, worley_source
 from renders.bench.sources import cellular_source
 
@@ -80,13 +80,42 @@ def _voronoi_node(nt, cfg: dict):
     return node.inputs["Vector"], w, next(s for s in node.outputs if s.name == output and s.enabled)
 
 
+def _without_fallback(tree):
+    """A copy of the add-on's group whose outputs come straight from its shaders: each
+    output's last Mix (Blender's Voronoi where OSL does not run) bypassed."""
+    from addon.fallback import MIX_SOCKETS
+    bare = tree.copy()
+    bare.name = tree.name + " (no fallback)"
+    group_out = next(n for n in bare.nodes if n.bl_idname == "NodeGroupOutput")
+    for socket in group_out.inputs:
+        for link in list(socket.links):
+            mix = link.from_node
+            b_index = MIX_SOCKETS[{"FLOAT": "float", "VECTOR": "point", "RGBA": "color"}[mix.data_type]][2]
+            bare.links.new(mix.inputs[b_index].links[0].from_socket, socket)
+    return bare
+
+
+def _addon_node(nt, cfg: dict):
+    import addon
+    if not addon.is_registered():
+        addon.register()
+    node = addon.new_node(nt, dimensions=f"{cfg['dims']}D", feature=FEATURES[cfg["feature"]])
+    if not cfg["fallback"]:
+        if "node-bare" not in _GROUPS:
+            _GROUPS["node-bare"] = _without_fallback(node.node_tree)
+        node.node_tree = _GROUPS["node-bare"]
+        addon.set_settings(node, dimensions=f"{cfg['dims']}D", feature=FEATURES[cfg["feature"]])
+    node.inputs["Scale"].default_value = 5.0
+    return node.inputs["Vector"], node.inputs["W"], node.outputs[cfg.get("output", "Distance")]
+
+
 def _empty_node(nt, cfg: dict):
     node = nt.nodes.new("ShaderNodeSeparateXYZ")
     return node.inputs[0], None, node.outputs[0]
 
 
 NOISE_NODES = {"cellular": _group_node, "materialx": _group_node,
-               "blender": _voronoi_node, "empty": _empty_node}
+               "blender": _voronoi_node, "empty": _empty_node, "node": _addon_node}
 
 
 def _math(nt, operation: str, a, b):

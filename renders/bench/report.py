@@ -105,6 +105,25 @@ def _grid_table(by_name: dict, title: str, row_keys: list, name_of, col_labels: 
     return f"{title}\n\n" + markdown_table(["", *col_labels], body)
 
 
+def fallback_table(table_rows: list[dict]) -> str:
+    """The add-on's node with Blender's Voronoi inside ÷ the same node without it, under
+    OSL, one process (net CPU time): what the fallback of engines without OSL costs."""
+    by_name = {r["name"]: r for r in table_rows}
+    body = []
+    for dims, feature in C.FALLBACK_ROWS:
+        with_it = by_name.get(C.node_name(dims, feature, True))
+        without = by_name.get(C.node_name(dims, feature, False))
+        if with_it is None or without is None:
+            continue
+        body.append([f"{dims}D {C.FEATURES[feature]}", _fmt(with_it["net_s"], 3), _fmt(without["net_s"], 3),
+                     _fmt(_ratio(with_it, without), 3), _fmt(with_it["compile_s"]), _fmt(without["compile_s"])])
+    if not body:
+        return ""
+    return ("The fallback under OSL: the add-on's node with Blender's Voronoi inside and without "
+            "it (net CPU s; compile + JIT s)\n\n" + markdown_table(
+                ["", "with", "without", "with ÷ without", "compile with", "compile without"], body))
+
+
 def scaling_tables(table_rows: list[dict]) -> str:
     by_name = {r["name"]: r for r in table_rows}
     parts = []

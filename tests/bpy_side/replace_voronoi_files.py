@@ -14,8 +14,10 @@ from .replace_voronoi import _editor_context, _socket
 
 
 def _counts() -> dict:
-    return {"node_groups": len(bpy.data.node_groups), "texts": len(bpy.data.texts),
-            "materials": len(bpy.data.materials)}
+    from addon.fallback import PART_KEY
+    parts = [tree for tree in bpy.data.node_groups if PART_KEY in tree]
+    return {"node_groups": len(bpy.data.node_groups) - len(parts), "fallback_parts": len(parts),
+            "texts": len(bpy.data.texts), "materials": len(bpy.data.materials)}
 
 
 def _nodes(tree) -> list:
