@@ -43,17 +43,22 @@ VORONOI_OUTPUT = {"Distance": "Distance", "Color": "Color", "Position": "Positio
                   "OutW": "W", "Radius": "Radius"}
 
 
-def math(tree, operation, a, b, location=(0, 0)):
-    """A Math node of a and b (sockets or numbers); its output."""
-    node = tree.nodes.new("ShaderNodeMath")
+def _operation(tree, idname, operation, a, b, location, output):
+    """A Math or Vector Math node of a and b (sockets, or numbers and tuples); its output."""
+    node = tree.nodes.new(idname)
     node.operation = operation
     node.location = location
     for socket, value in zip(node.inputs, (a, b)):
-        if isinstance(value, (int, float)):
+        if isinstance(value, (int, float, tuple)):
             socket.default_value = value
         else:
             tree.links.new(value, socket)
-    return node.outputs[0]
+    return node.outputs[output]
+
+
+def math(tree, operation, a, b, location=(0, 0)):
+    """A Math node of a and b (sockets or numbers); its output."""
+    return _operation(tree, "ShaderNodeMath", operation, a, b, location, 0)
 
 
 def mix(tree, osl_type, factor, a, b, location=(0, 0)):
@@ -97,15 +102,7 @@ def leaves() -> list[tuple]:
 
 
 def _vector_math(tree, operation, a, b, location):
-    node = tree.nodes.new("ShaderNodeVectorMath")
-    node.operation = operation
-    node.location = location
-    for socket, value in zip(node.inputs, (a, b)):
-        if isinstance(value, tuple):
-            socket.default_value = value
-        else:
-            tree.links.new(value, socket)
-    return node.outputs["Vector"]
+    return _operation(tree, "ShaderNodeVectorMath", operation, a, b, location, "Vector")
 
 
 def _selector(tree, source, setting, x, y):
@@ -234,12 +231,13 @@ def _fill_dimensions(dims: str, version: str):
     return fill
 
 
-def build(tree, inputs, generated, settings, version: str, x=-200, y=-2600) -> dict:
+def build(tree, inputs, generated, settings, runs_osl, version: str, x=-200, y=-2600) -> dict:
     """Blender's Voronoi for this group; {output parameter: socket}.
 
     ``inputs``: value socket name -> the socket that feeds it (the Group Input's);
     ``generated``: a Generated coordinates socket; ``settings``: menu parameter -> the
-    socket holding its code (a Menu Switch's output or the 4.5 Int input); ``version``:
+    socket holding its code (a Menu Switch's output or the 4.5 Int input); ``runs_osl``:
+    the coordinates helper's RunsOSL; ``version``:
     the add-on's, stamped on the inner groups (one per dimension, and one per dimension
     and Blender feature)."""
     scale, seed = inputs["Scale"], inputs["Seed"]
@@ -252,9 +250,21 @@ def build(tree, inputs, generated, settings, version: str, x=-200, y=-2600) -> d
     unlinked = math(tree, "LESS_THAN", _separate_x(tree, vector, (x - 900, y - 400)),
                     UNLINKED_BELOW, (x - 700, y - 400))
     coordinates = mix(tree, "point", unlinked, vector, generated, (x - 500, y - 400))
+    # Under OSL the Voronoi gets constant inputs (times 1 - RunsOSL = 0), which OSL folds:
+    # it never runs there, whatever the Mix after it. Elsewhere the gate is 1 (RunsOSL's
+    # link dropped), which changes no value. Detail is clamped to Blender's 0..15 first,
+    # as its own sockets are: a linked 1e38 would be as many octaves.
+    gate = math(tree, "SUBTRACT", 1.0, runs_osl, (x - 900, y - 600))
+    gate.node.inputs[1].default_value = 0.0  # what RunsOSL's input keeps where OSL does not run
     sources = {name: inputs.get(name) for name, _type in PART_INPUTS}
-    sources["Vector"] = _vector_math(tree, "ADD", coordinates, offset, (x - 300, y - 400))
-    sources["W"] = math(tree, "ADD", inputs["W"], w_offset, (x - 300, y - 200))
+    sources["Vector"] = _vector_math(tree, "SCALE", _vector_math(
+        tree, "ADD", coordinates, offset, (x - 300, y - 400)), (0.0, 0.0, 0.0), (x - 150, y - 400))
+    tree.links.new(gate, sources["Vector"].node.inputs["Scale"])
+    sources["W"] = math(tree, "MULTIPLY", math(tree, "ADD", inputs["W"], w_offset, (x - 300, y - 200)),
+                        gate, (x - 150, y - 200))
+    detail = math(tree, "MINIMUM", math(tree, "MAXIMUM", inputs["Detail"], 0.0, (x - 500, y - 800)),
+                  15.0, (x - 300, y - 800))
+    sources["Detail"] = math(tree, "MULTIPLY", detail, gate, (x - 150, y - 800))
     sources["Metric"] = settings[DISTANCE.parameter]
     sources["Feature"] = settings[FEATURE.parameter]
     dims_inputs = PART_INPUTS + (("Feature", "NodeSocketFloat"),)

@@ -200,9 +200,9 @@ def build_internals(tree) -> tuple[bool, str]:
             outputs = {output.parameter: script.outputs[output.parameter] for output in OUTPUTS}
         # Blender's Voronoi wherever OSL does not run (addon/fallback.py)
         inputs = {value.socket: find_socket(group_in.outputs, value.socket) for value in VALUE_INPUTS}
-        instead = fallback.build(tree, inputs, generated.outputs["Generated"], setting_sources,
-                                 tree.get(VERSION_KEY, ""))
         runs_osl = coordinates.outputs["RunsOSL"]
+        instead = fallback.build(tree, inputs, generated.outputs["Generated"], setting_sources,
+                                 runs_osl, tree.get(VERSION_KEY, ""))
         for row, output in enumerate(OUTPUTS):
             chosen = mix(tree, output.osl_type, runs_osl, instead[output.parameter],
                          outputs[output.parameter], (1400, 600 - 200 * row))

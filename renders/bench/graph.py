@@ -11,6 +11,7 @@ from __future__ import annotations
 import bpy
 
 from addon import osl_compiler
+from addon.fallback import math as node_math
 from renders import cycles_scene
 from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS, FEATURES
 from renders.bench.materialx import genosl_include_dir, worley_source
@@ -118,17 +119,6 @@ NOISE_NODES = {"cellular": _group_node, "materialx": _group_node,
                "blender": _voronoi_node, "empty": _empty_node, "node": _addon_node}
 
 
-def _math(nt, operation: str, a, b):
-    node = nt.nodes.new("ShaderNodeMath")
-    node.operation = operation
-    for socket, value in zip(node.inputs, (a, b)):
-        if isinstance(value, float):
-            socket.default_value = value
-        else:
-            nt.links.new(value, socket)
-    return node.outputs[0]
-
-
 def noise_material(cfg: dict, n_nodes: int):
     """The benchmark graph of `cfg` with `n_nodes` noise nodes summed."""
     mat = bpy.data.materials.new(cfg["name"])
@@ -146,9 +136,9 @@ def noise_material(cfg: dict, n_nodes: int):
         nt.links.new(offset.outputs[0], vec_in)
         if w_in is not None:
             w_in.default_value = 0.29 * k + 0.2
-        total = dist_out if total is None else _math(nt, "ADD", total, dist_out)
+        total = dist_out if total is None else node_math(nt, "ADD", total, dist_out)
     emission = nt.nodes.new("ShaderNodeEmission")
-    nt.links.new(_math(nt, "MULTIPLY", total, 1.0 / n_nodes), emission.inputs["Strength"])
+    nt.links.new(node_math(nt, "MULTIPLY", total, 1.0 / n_nodes), emission.inputs["Strength"])
     nt.links.new(emission.outputs[0], nt.nodes.new("ShaderNodeOutputMaterial").inputs[0])
     return mat
 
