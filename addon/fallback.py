@@ -13,7 +13,8 @@ Dimensions, Feature, Distance and Normalize are node properties of Voronoi, not
 sockets, so the group holds one Voronoi node per combination that Blender has (90) and
 picks one with Math Compare and Mix nodes fed by the group's settings. An instance's
 settings are constants, which Cycles (SVM) and EEVEE fold before compiling: only the
-chosen Voronoi is compiled and run (measured in the closing note of this design).
+chosen Voronoi is compiled (5.x; 4.5's EEVEE compiles all of them: README, Where it
+renders).
 
 What cannot match is said by ``differences`` (the sidebar shows it): F3 and F4 show
 Blender's F2, F2-F1 is Blender's F2 minus its F1, the adaptive grid shows the uniform
@@ -136,8 +137,10 @@ PART_PREFIX = ".Cellular Noise Voronoi"
 
 
 def _socket(sockets, name):
-    """A node's socket by name, unavailable ones too (5.x finds only available ones by name)."""
-    return next(s for s in sockets if s.name == name)
+    """recognise.find_socket (which finds unavailable sockets too), imported when bpy runs:
+    this module's tables are read by plain-Python tests."""
+    from .recognise import find_socket
+    return find_socket(sockets, name)
 
 
 def _part(name: str, version: str, inputs, fill):
