@@ -9,7 +9,7 @@ with the file as well.
 from __future__ import annotations
 
 from . import group_builder, voronoi_replace
-from .node_settings import get_settings, set_settings
+from .node_settings import get_settings, running_blender_hash, set_settings
 from .osl_compiler import ShaderCompileError
 from .recognise import ERROR_KEY, NODE_LABEL, is_cellular_node
 from .vocabulary import MENU_BY_KEYWORD
@@ -20,14 +20,16 @@ __all__ = ["ShaderCompileError", "VoronoiConversionError", "get_settings", "is_c
 
 
 def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", grid="UNIFORM",
-             *, hash="PCG", traversal="OPTIMAL"):
+             *, hash=None, traversal="OPTIMAL"):
     """Add a Cellular Noise node to ``node_tree`` (a material's or a group's shader tree).
 
     Keywords take Blender-style enum spellings: dimensions '1D' | '2D' | '3D' | '4D';
     feature 'F1' | 'F2' | 'F3' | 'F4' | 'F2_F1' (also 'F2-F1', the difference F2 - F1) |
     'SMOOTH_F1' | 'DISTANCE_TO_EDGE' | 'N_SPHERE_RADIUS'; distance 'EUCLIDEAN' |
     'MANHATTAN' | 'CHEBYCHEV' | 'MINKOWSKI'; grid 'UNIFORM' | 'ADAPTIVE'; hash 'PCG' |
-    'MCG' | 'PERMUTATION' | 'BLENDER_5' | 'BLENDER_4'; traversal 'OPTIMAL' | 'WORLEY'.
+    'MCG' | 'PERMUTATION' | 'BLENDER_5' | 'BLENDER_4' (default: the running Blender's own,
+    BLENDER_5 under 5.x and BLENDER_4 under 4.x, the pattern its Voronoi Texture and the
+    fallback of engines without OSL show); traversal 'OPTIMAL' | 'WORLEY'.
     Value inputs are ordinary sockets: ``node.inputs['Scale'].default_value = 8``.
 
     Returns the ShaderNodeGroup. Raises ValueError for an unknown choice and
@@ -37,7 +39,7 @@ def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", gri
         raise TypeError(f"Cellular Noise: new_node needs a shader node tree (e.g. material.node_tree), "
                         f"not {node_tree!r}")
     requested = dict(dimensions=dimensions, feature=feature, distance=distance, grid=grid,
-                     hash=hash, traversal=traversal)
+                     hash=hash or running_blender_hash(), traversal=traversal)
     for keyword, name in requested.items():
         MENU_BY_KEYWORD[keyword].choice(name)  # validate before touching the file
     tree = group_builder.reusable_tree() or group_builder.new_tree()
@@ -51,7 +53,7 @@ def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", gri
     return node
 
 
-def replace_voronoi(node, changes: list | None = None):
+def replace_voronoi(node, changes: list | None = None, *, make_local: bool = False):
     """Replace the Voronoi Texture ``node`` by a Cellular Noise node rendering the same
     pattern (Hash Blender 5 on 5.x, Blender 4 on 4.x); return the new node.
 
@@ -60,6 +62,8 @@ def replace_voronoi(node, changes: list | None = None):
     What renders differently or is dropped (an Exponent below 0.5, which Cellular Noise
     clamps) is described in sentences appended to ``changes``, if given. Raises
     VoronoiConversionError before any change for what cannot be converted.
+    ``make_local=True`` converts a node of data linked from a library in a local copy
+    (the library file is not changed).
     """
-    return voronoi_replace.replace_voronoi(node, changes)
+    return voronoi_replace.replace_voronoi(node, changes, make_local=make_local)
 

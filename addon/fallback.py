@@ -4,8 +4,9 @@
 EEVEE, Material Preview and Cycles without OSL (SVM on the CPU, CUDA, HIP, Metal,
 oneAPI) drop the links that leave a Script node: an input fed by one keeps its own
 default value. Each group output is therefore a Mix whose Factor (default 0) comes from
-the coordinates helper's constant ``RunsOSL`` output (1): under OSL it selects the
-shader's result, and OSL folds the constant and never evaluates the other input;
+the constant ``RunsOSL`` output (1) of a coordinates helper with nothing linked: under
+OSL it selects the shader's result, and OSL folds the constant and never evaluates the
+other input;
 elsewhere the Factor is 0 and the Mix passes what this module builds: Blender's Voronoi
 Texture with the settings that map (docs/design.md#fallback-without-osl).
 
@@ -240,7 +241,7 @@ def build(tree, inputs, generated, settings, runs_osl, version: str, x=-200, y=-
     ``inputs``: value socket name -> the socket that feeds it (the Group Input's);
     ``generated``: a Generated coordinates socket; ``settings``: menu parameter -> the
     socket holding its code (a Menu Switch's output or the 4.5 Int input); ``runs_osl``:
-    the coordinates helper's RunsOSL; ``version``:
+    the RunsOSL of a coordinates helper with nothing linked; ``version``:
     the add-on's, stamped on the inner groups (one per dimension, and one per dimension
     and Blender feature)."""
     scale, seed = inputs["Scale"], inputs["Seed"]
@@ -254,7 +255,7 @@ def build(tree, inputs, generated, settings, runs_osl, version: str, x=-200, y=-
                     UNLINKED_BELOW, (x - 700, y - 400))
     coordinates = mix(tree, "point", unlinked, vector, generated, (x - 500, y - 400))
     # Under OSL the Voronoi gets constant inputs (times 1 - RunsOSL = 0), which OSL folds:
-    # it never runs there, whatever the Mix after it. Elsewhere the gate is 1 (RunsOSL's
+    # it has nothing to do there, should the Mix after it run. Elsewhere the gate is 1 (RunsOSL's
     # link dropped), which changes no value. Detail is clamped to Blender's 0..15 first,
     # as its own sockets are: a linked 1e38 would be as many octaves.
     gate = math(tree, "SUBTRACT", 1.0, runs_osl, (x - 900, y - 600))

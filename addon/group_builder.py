@@ -19,9 +19,10 @@ from bpy.app.handlers import persistent
 
 from . import fallback, shader_source, shader_variants
 from .fallback import equals, math, mix
-from .node_settings import get_settings, set_settings
+from .node_settings import get_settings, new_node_choice, set_settings
 from .osl_compiler import ShaderCompileError, compile_script_node, pragma_once_problem
 from .recognise import (ADVANCED_PANEL, COORDINATES_NODE_NAME, COORDINATES_TEXT_NAME, ERROR_KEY,
+                        RUNS_OSL_NODE_NAME,
                         SCRIPT_NODE_NAME, TEXT_HASH_KEY, TEXT_NAME, TREE_NAME, VERSION_KEY,
                         coordinates_node, find_socket, has_menu_sockets, interface_socket,
                         is_cellular_tree, iter_cellular_nodes, iter_user_trees, script_node,
@@ -163,12 +164,17 @@ def build_internals(tree) -> tuple[bool, str]:
     # The Script node stays: assigning its Text (or mode) makes Cycles compile at once,
     # outside our error capture, and a '#pragma once' text would crash Blender there.
     script = script_node(tree)
-    coordinates = coordinates_node(tree)
-    for node in [n for n in tree.nodes if n not in (script, coordinates)]:
+    coordinates, runs_osl_node = coordinates_node(tree), tree.nodes.get(RUNS_OSL_NODE_NAME)
+    for node in [n for n in tree.nodes if n not in (script, coordinates, runs_osl_node)]:
         tree.nodes.remove(node)
     if script is None:
         script = tree.nodes.new("ShaderNodeScript")
-    coordinates, coordinates_ok, coordinates_error = _coordinates_node(tree, coordinates)
+    coordinates, coordinates_ok, coordinates_error = _coordinates_node(
+        tree, coordinates, COORDINATES_NODE_NAME, (-350, -450))
+    runs_osl_node, runs_ok, runs_error = _coordinates_node(tree, runs_osl_node, RUNS_OSL_NODE_NAME,
+                                                           (-350, -750))
+    if coordinates_ok and not runs_ok:
+        coordinates_ok, coordinates_error = runs_ok, runs_error
     generated = tree.nodes.new("ShaderNodeTexCoord")
     generated.location = (-700, -450)
     group_in = tree.nodes.new("NodeGroupInput")
@@ -200,7 +206,10 @@ def build_internals(tree) -> tuple[bool, str]:
             outputs = {output.parameter: script.outputs[output.parameter] for output in OUTPUTS}
         # Blender's Voronoi wherever OSL does not run (addon/fallback.py)
         inputs = {value.socket: find_socket(group_in.outputs, value.socket) for value in VALUE_INPUTS}
-        runs_osl = coordinates.outputs["RunsOSL"]
+        # From a node whose every output is a constant: OSL puts the 1 into the Mix
+        # Factors and folds them. Taken from the coordinates node, whose Coordinates vary,
+        # it stays a link, and each output's Mix cost 84 instructions a query (docs/design.md).
+        runs_osl = runs_osl_node.outputs["RunsOSL"]
         instead = fallback.build(tree, inputs, generated.outputs["Generated"], setting_sources,
                                  runs_osl, tree.get(VERSION_KEY, ""))
         for row, output in enumerate(OUTPUTS):
@@ -209,10 +218,11 @@ def build_internals(tree) -> tuple[bool, str]:
             tree.links.new(chosen, find_socket(group_out.inputs, output.socket))
         for node in _instances(tree):
             _set_unlinked_vector(node)
-    for setting in MENU_SETTINGS:
-        socket = interface_socket(tree, setting.socket)
-        if socket.socket_type == "NodeSocketMenu":
-            socket.default_value = setting.choice(setting.default).label
+    for setting in MENU_SETTINGS:  # what a node added as a plain group takes
+        socket, choice = interface_socket(tree, setting.socket), setting.choice(new_node_choice(setting))
+        wanted = choice.label if socket.socket_type == "NodeSocketMenu" else choice.code
+        if socket.default_value != wanted:
+            socket.default_value = wanted
     interface_socket(tree, "Vector").default_value = fallback.UNLINKED_VECTOR  # new instances
     return ok, message
 
@@ -322,8 +332,9 @@ def _chosen_outputs(tree, variants, group_in, setting_sources) -> dict:
     return chosen
 
 
-def _coordinates_node(tree, node):
-    """The helper Script node choosing Vector or Generated, its Text the shipped one."""
+def _coordinates_node(tree, node, name: str, location):
+    """A helper Script node of the shipped coordinates Text (``name``: the one choosing
+    Vector or Generated, or the one whose RunsOSL feeds the fallback's Mix nodes)."""
     source = COORDINATES_SOURCE.read_text(encoding="utf-8")
     text = node.script if node is not None else None
     if text is None:
@@ -332,8 +343,8 @@ def _coordinates_node(tree, node):
         text.from_string(source)
     if node is None:
         node = tree.nodes.new("ShaderNodeScript")
-        node.name = node.label = COORDINATES_NODE_NAME
-        node.location = (-350, -450)
+        node.name = node.label = name
+        node.location = location
         node.mode = "INTERNAL"
     if node.script != text:
         node.script = text

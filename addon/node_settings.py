@@ -7,7 +7,21 @@ the codes of addon/vocabulary.py (docs/design.md#menu-sockets).
 from __future__ import annotations
 
 from .recognise import find_socket
-from .vocabulary import MENU_BY_KEYWORD, MENU_SETTINGS, OUTPUTS, VALUE_INPUTS, is_shown
+from .vocabulary import HASH, MENU_BY_KEYWORD, MENU_SETTINGS, OUTPUTS, VALUE_INPUTS, MenuSetting, is_shown
+
+
+def running_blender_hash() -> str:
+    """The hash of the running Blender's own Voronoi Texture (its pattern)."""
+    import bpy
+    return "BLENDER_5" if bpy.app.version[0] >= 5 else "BLENDER_4"
+
+
+def new_node_choice(setting: MenuSetting) -> str:
+    """What a new node takes for ``setting``: the vocabulary's default, but the running
+    Blender's hash, so that the fallback of engines without OSL and a converted Voronoi
+    show the pattern of the final render. A socket a file lacks still reads as the
+    vocabulary's default (the pattern the file was made with)."""
+    return running_blender_hash() if setting is HASH else setting.default
 
 
 def get_settings(node) -> dict[str, str]:

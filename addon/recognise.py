@@ -21,6 +21,8 @@ TREE_NAME = "Cellular Noise"
 TEXT_NAME = "cellular_noise.osl"
 SCRIPT_NODE_NAME = "Cellular Noise OSL"
 COORDINATES_NODE_NAME = "Cellular Noise Coordinates"
+# A second node of the coordinates Text, its inputs unlinked: only its RunsOSL is used
+RUNS_OSL_NODE_NAME = "Cellular Noise Runs OSL"
 COORDINATES_TEXT_NAME = "cellular_noise_coordinates.osl"
 ADVANCED_PANEL = "Advanced"
 VERSION_KEY = "cellular_noise_version"
@@ -57,7 +59,8 @@ def script_node(tree):
     if node is not None and node.bl_idname == "ShaderNodeScript":
         return node
     return next((n for n in tree.nodes if n.bl_idname == "ShaderNodeScript"
-                 and n.name != COORDINATES_NODE_NAME and n.name not in VARIANT_NODE_NAMES), None)
+                 and n.name not in (COORDINATES_NODE_NAME, RUNS_OSL_NODE_NAME)
+                 and n.name not in VARIANT_NODE_NAMES), None)
 
 
 def variant_nodes(tree) -> list:

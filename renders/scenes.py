@@ -54,7 +54,7 @@ class Nodes:
     def cellular(self, feature: str, vector, scale: float, **inputs):
         """A Cellular Noise node on this variant's grid; each node gets its own seed."""
         node = addon.new_node(self.tree, dimensions=self.dimensions, feature=feature,
-                              grid=self.grid)
+                              grid=self.grid, hash="PCG")  # the same picture under 4.x and 5.x
         values = {"Scale": scale, "Seed": self.seed + 17 * self.count, **inputs}
         if self.grid == "ADAPTIVE":
             values = {**ADAPTIVE_INPUTS, **values}

@@ -20,6 +20,7 @@ MADE_BY_1_0_0 = REPO / "tests" / "data" / "made_by_1_0_0.blend"
 # Euclidean), before the uniform variants of 1.2.0.
 MADE_BY_1_1_0 = REPO / "tests" / "data" / "made_by_1_1_0.blend"
 INSTALLED = version_string(addon_version())  # of blender_manifest.toml
+RUNS_OSL = "Cellular Noise Runs OSL"  # 1.5.0's second coordinates node (feeds the fallback's Mix)
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +108,7 @@ def test_file_saved_by_1_0_0_upgrades_and_renders_like_a_new_node():
     # the two found again and kept; the shader variants (1.1.0) added beside them
     nodes = sorted(nodes + [v.label for v in GROUP_VARIANTS])
     texts = sorted(texts + [v.file for v in GROUP_VARIANTS])
-    assert r["before"]["script_nodes"] == r["after"]["script_nodes"] == nodes
+    assert r["before"]["script_nodes"] == r["after"]["script_nodes"] == sorted(nodes + [RUNS_OSL])
     assert r["before"]["texts"] == r["after"]["texts"] == texts
     assert r["after"]["script_text"] == "cellular_noise.osl"
     assert r["after"]["coordinates_text"] == "cellular_noise_coordinates.osl" and r["after"]["coordinates_shipped"]
@@ -127,7 +128,7 @@ def test_file_saved_by_1_1_0_upgrades_to_the_uniform_variants_and_renders_like_a
     nodes = sorted(["Cellular Noise Coordinates", "Cellular Noise OSL"] + [v.label for v in GROUP_VARIANTS])
     texts = sorted(["cellular_noise.osl", "cellular_noise_coordinates.osl"] + [v.file for v in GROUP_VARIANTS])
     assert any(v.uniform for v in GROUP_VARIANTS)
-    assert r["before"]["script_nodes"] == r["after"]["script_nodes"] == nodes
+    assert r["before"]["script_nodes"] == r["after"]["script_nodes"] == sorted(nodes + [RUNS_OSL])
     assert r["before"]["texts"] == r["after"]["texts"] == texts
     assert r["problems"] == []
     assert r["stats"]["std"] > 0.01

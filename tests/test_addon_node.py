@@ -11,6 +11,7 @@ from addon.shader_source import addon_version, version_string
 
 pytestmark = pytest.mark.bpy45
 MENU = bpy_version() >= (5, 0)
+RUNNING_HASH = "BLENDER_5" if MENU else "BLENDER_4"  # Blender's own Voronoi's
 # Voronoi Texture's inputs in its order (Vector .. Randomness), then ours.
 INPUTS = ["Dimensions", "Feature", "Distance", "Grid", "Vector", "W", "Scale", "Detail", "Roughness", "Lacunarity",
           "Smoothness", "Exponent", "Randomness", "Normalize", "Seed", "Max Depth", "Split Probability",
@@ -19,7 +20,8 @@ INPUTS = ["Dimensions", "Feature", "Distance", "Grid", "Vector", "W", "Scale", "
 
 # The bpy-side functions, in the order they run.
 FUNCTIONS = ("register_unregister_three_times", "new_node_sockets", "settings_round_trip", "bad_settings",
-             "two_nodes", "sidebar_dropdown", "socket_edit", "editor_drawing", "add_operator", "coordinates",
+             "two_nodes", "sidebar_dropdown", "socket_edit", "editor_drawing", "add_operator",
+             "new_node_patterns", "coordinates",
              "wrong_socket_types", "scale_zero", "workbench_scene", "osl_off_scene", "gpu_backends",
              "edited_text_that_fails", "pragma_once_text", "restore_shader", "broken_shipped_shader")
 
@@ -120,7 +122,14 @@ def test_editor_says_in_header_and_panel_what_renders_while_osl_is_off(facts):
 
 def test_add_operator_puts_one_node_at_the_cursor(facts):
     r = facts["add_operator"]
-    assert r == {"added": 1, "location": [40.0, 80.0], "label": "Cellular Noise", "reports": []}
+    assert r == {"added": 1, "location": [40.0, 80.0], "label": "Cellular Noise", "reports": [],
+                 "hash": RUNNING_HASH}
+
+
+def test_new_nodes_take_the_running_blenders_pattern_unless_asked(facts):
+    """So that the fallback of engines without OSL shows the final render's cells."""
+    assert facts["new_node_patterns"] == {"default": RUNNING_HASH, "asked": "PCG",
+                                          "plain_group": RUNNING_HASH, "replace_voronoi": RUNNING_HASH}
 
 
 def test_register_unregister_three_times_leaves_nothing(facts):

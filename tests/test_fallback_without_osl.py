@@ -74,6 +74,18 @@ def _check(results: dict, cases: list[dict]):
     assert not flat, f"Blender's picture is constant (the case proves nothing): {flat}"
 
 
+def test_under_osl_every_mix_factor_is_a_constant_osl_folds(tmp_path):
+    """Each output's Mix takes RunsOSL from a helper node with nothing linked, so that every
+    output of that layer is a constant which OSL puts into the Mix and folds (from the
+    helper whose Coordinates vary, the Mix stayed: 84 instructions a query, docs/design.md)."""
+    rows = run_bpy_function("tests.bpy_side.fallback_render:mix_factor_sources", cwd=tmp_path)
+    assert {row["output"] for row in rows} == {o.socket for o in vocab.OUTPUTS}
+    for row in rows:
+        assert row["mix"] == "ShaderNodeMix" and row["source"] == "Cellular Noise Runs OSL", row
+        assert row["source_text"] == "cellular_noise_coordinates.osl" and row["source_linked_inputs"] == []
+        assert row["source_feeds"] == ["ShaderNodeMath", "ShaderNodeMix"], row  # the gate, the Mixes
+
+
 @pytest.mark.slow
 def test_without_osl_cycles_renders_blenders_voronoi_pixel_for_pixel(tmp_path):
     results = run_bpy_function("tests.bpy_side.fallback_render:compare", cwd=tmp_path,

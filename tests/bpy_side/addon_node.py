@@ -160,7 +160,22 @@ def add_operator() -> dict:
                                           _editor_context(scene, tree))
     active = tree.nodes.active
     return {"added": len(tree.nodes) - count, "location": list(active.location), "label": active.label,
-            "reports": reports}
+            "reports": reports, "hash": addon.get_settings(active)["hash"]}
+
+
+def new_node_patterns() -> dict:
+    """The hash of a new node: by default, asked for, and of the group added as a plain
+    group node (Add > Group), which takes the interface's defaults."""
+    scene, plane = setup_scene()
+    tree, _ = emission_material(plane)
+    default = addon.new_node(tree)
+    asked = addon.new_node(tree, hash="PCG")
+    plain = tree.nodes.new("ShaderNodeGroup")
+    plain.node_tree = default.node_tree
+    return {"default": addon.get_settings(default)["hash"], "asked": addon.get_settings(asked)["hash"],
+            "plain_group": addon.get_settings(plain)["hash"],
+            "replace_voronoi": addon.get_settings(addon.replace_voronoi(
+                tree.nodes.new("ShaderNodeTexVoronoi")))["hash"]}
 
 
 def register_unregister_three_times() -> dict:

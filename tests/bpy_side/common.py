@@ -41,12 +41,13 @@ def emission_material(obj, name: str = "Cellular"):
 
 
 def cellular_scene(**settings):
-    """setup_scene with one Cellular Noise node (``settings``) driving the emission:
-    returns (scene, material tree, node, the emission's Color input)."""
+    """setup_scene with one Cellular Noise node (``settings``; Hash PCG unless given, the
+    reference's and the bare shader's default) driving the emission: returns (scene,
+    material tree, node, the emission's Color input)."""
     import addon
     scene, plane = setup_scene()
     tree, color_in = emission_material(plane)
-    node = addon.new_node(tree, **settings)
+    node = addon.new_node(tree, **{"hash": "PCG", **settings})
     tree.links.new(node.outputs["Color"], color_in)
     return scene, tree, node, color_in
 

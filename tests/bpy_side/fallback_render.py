@@ -137,3 +137,24 @@ def first_render_seconds(engine: str, node: str) -> float:
     start = time.perf_counter()
     _render(scene, node)
     return time.perf_counter() - start
+
+
+def mix_factor_sources() -> list[dict]:
+    """Per group output: the node whose output is its Mix's Factor (RunsOSL)."""
+    addon = register_addon()
+    _scene, plane = setup_scene(4)
+    tree, _emitted = emission_material(plane)
+    group = addon.new_node(tree).node_tree
+    group_out = next(n for n in group.nodes if n.bl_idname == "NodeGroupOutput")
+    out = []
+    for socket in group_out.inputs:
+        for link in socket.links:
+            mix = link.from_node
+            source = mix.inputs[0].links[0].from_node if mix.inputs[0].is_linked else None
+            out.append({"output": socket.name, "mix": mix.bl_idname,
+                        "source": source.name if source else None,
+                        "source_text": source.script.name if source is not None and source.script else None,
+                        "source_linked_inputs": [s.name for s in source.inputs if s.is_linked] if source else None,
+                        "source_feeds": sorted({l.to_node.bl_idname for o in source.outputs for l in o.links})
+                        if source else None})
+    return out

@@ -79,7 +79,7 @@ def _output_to(path: Path):
 def _case_material(name, case, selector_text):
     """Material: fuzzed sources -> Cellular Noise node -> selector -> emission."""
     material, tree, emitted = cycles_scene.emission_material(name)
-    node = addon.new_node(tree, **case.get("menus", {}))
+    node = addon.new_node(tree, **{"hash": "PCG", **case.get("menus", {})})  # the reference's default
     select = probe_scene.select_node_outputs(tree, node, selector_text, emitted)
     typed = {}
     for socket_name, spec in case.get("inputs", {}).items():

@@ -63,7 +63,7 @@ def _case_material(package, name, image, selector_text, case):
     addon = package.addon
     variants = importlib.import_module(f"{package.__name__}.addon.shader_variants")
     material, tree, emitted = cycles_scene.emission_material(name)
-    node = addon.new_node(tree, **case["menus"])
+    node = addon.new_node(tree, **{"hash": "PCG", **case["menus"]})  # the reference's default
     for socket_name, value in case.get("values", {}).items():
         probe_scene.node_input(node, socket_name).default_value = value
     vector, w = probe_scene.query_sockets(tree.nodes, tree.links, image)

@@ -44,7 +44,7 @@ def chosen_variants(cases: list) -> list:
     tree.links.new(coords.outputs["Object"], separate.inputs[0])
     result = None
     for i, case in enumerate(cases):
-        node = addon.new_node(tree, **case["settings"])
+        node = addon.new_node(tree, **{"hash": "PCG", **case["settings"]})  # the reference's default
         for name, value in case.get("values", {}).items():
             node.inputs[name].default_value = value
         if i == 0:
@@ -78,7 +78,7 @@ def edited_text_runs_alone() -> dict:
     cycles_scene.ortho_camera(scene, location=(0.0, 0.0, 3.0))
     material, tree, color_in = cycles_scene.emission_material("edited")
     plane.data.materials.append(material)
-    node = addon.new_node(tree, dimensions="3D", feature="F1")
+    node = addon.new_node(tree, dimensions="3D", feature="F1", hash="PCG")
     tree.links.new(node.outputs["Distance"], color_in)
     group = node.node_tree
 
