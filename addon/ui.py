@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import bpy
-from bpy.props import EnumProperty
+from bpy.props import BoolProperty, EnumProperty
 
 from . import api, diagnostics, fallback, group_builder, node_settings, recognise, voronoi_replace
 from .vocabulary import MENU_SETTINGS, is_shown
@@ -217,13 +217,15 @@ def _selected_voronoi_nodes(tree) -> list:
     return [node for node in tree.nodes if node.select and voronoi_replace.is_voronoi_node(node)]
 
 
-def replace_selected_voronoi(tree) -> tuple[list, list[str], list[str]]:
-    """Convert the selected Voronoi Texture nodes of ``tree``: (new nodes, changes, errors)."""
+def replace_selected_voronoi(tree, make_local: bool = False) -> tuple[list, list[str], list[str]]:
+    """Convert the selected Voronoi Texture nodes of ``tree`` (of a local copy of it, if it
+    is linked and ``make_local``): (new nodes, changes, errors)."""
     converted, changes, errors = [], [], []
-    for node in _selected_voronoi_nodes(tree):
-        name = node.name
+    for name in [node.name for node in _selected_voronoi_nodes(tree)]:
+        node = tree.nodes[name]
         try:
-            converted.append(voronoi_replace.replace_voronoi(node, changes))
+            converted.append(voronoi_replace.replace_voronoi(node, changes, make_local=make_local))
+            tree = converted[-1].id_data  # a local copy, once made, holds the other nodes
         except voronoi_replace.VoronoiConversionError as error:
             errors.append(str(error))  # it names the node
         except (api.ShaderCompileError, FileNotFoundError) as error:
@@ -236,6 +238,11 @@ class CELLULAR_NOISE_OT_replace_voronoi(bpy.types.Operator):
     bl_idname = "node.cellular_replace_voronoi"
     bl_label = "Replace with Cellular Noise"
     bl_options = {"REGISTER", "UNDO"}
+
+    make_local: BoolProperty(
+        name="Make Local", default=False,
+        description="Convert a local copy of a material or node group linked from a library "
+                    "(the library file is not changed); without it such nodes are refused")
 
     @classmethod
     def poll(cls, context):
@@ -250,7 +257,7 @@ class CELLULAR_NOISE_OT_replace_voronoi(bpy.types.Operator):
         if tree is None:
             self.report({"ERROR"}, "Needs a shader editor")
             return {"CANCELLED"}
-        converted, changes, errors = replace_selected_voronoi(tree)
+        converted, changes, errors = replace_selected_voronoi(tree, self.make_local)
         for message in errors:
             self.report({"ERROR"}, message)
         if not converted:
@@ -264,6 +271,19 @@ class CELLULAR_NOISE_OT_replace_voronoi(bpy.types.Operator):
         for message in changes:
             self.report({"WARNING"}, message)
         return {"FINISHED"}
+
+    def invoke(self, context, event):
+        tree = _edit_tree(context)
+        if tree is not None and not self.make_local and voronoi_replace.linked_datablock(tree) is not None:
+            return context.window_manager.invoke_props_dialog(self)  # offers Make Local
+        return self.execute(context)
+
+    def draw(self, context):
+        tree = _edit_tree(context)
+        linked = voronoi_replace.linked_datablock(tree) if tree is not None else None
+        if linked is not None:
+            self.layout.label(text=f"'{linked.name}' is linked from a library (read-only here)")
+        self.layout.prop(self, "make_local")
 
 
 def draw_replace_menu_entry(self, context):

@@ -22,6 +22,7 @@ import math
 
 import bpy
 
+from .node_settings import running_blender_hash
 from .osl_compiler import ShaderCompileError
 from .recognise import find_socket
 from .vocabulary import DISTANCE, EXPONENT_RANGE, VALUE_BY_PARAMETER, ValueInput, is_shown
@@ -47,12 +48,7 @@ def is_voronoi_node(node) -> bool:
     return node is not None and node.bl_idname == VORONOI_IDNAME
 
 
-def blender_hash() -> str:
-    """The hash of this Blender's own Voronoi Texture."""
-    return "BLENDER_5" if bpy.app.version[0] >= 5 else "BLENDER_4"
-
-
-def replace_voronoi(node, changes: list | None = None):
+def replace_voronoi(node, changes: list | None = None, *, make_local: bool = False):
     """Put a Cellular Noise node in the place of the Voronoi Texture ``node``; return it.
 
     Every value that renders differently in Cellular Noise (e.g. an Exponent below 0.5,
@@ -62,11 +58,17 @@ def replace_voronoi(node, changes: list | None = None):
     list, if given). Raises VoronoiConversionError (nothing changed) for what cannot be
     converted (a node outside a shader tree, a tree linked from a library, a Normal
     texture mapping), ShaderCompileError if the shader does not compile.
+
+    ``make_local``: a material, world, light or group linked from a library is copied
+    into this file, its users here moved to the copy (the library file is not touched),
+    and the node converted there.
     """
     if not is_voronoi_node(node):
         raise TypeError(f"Cellular Noise: replace_voronoi needs a Voronoi Texture node "
                         f"({VORONOI_IDNAME}), not {getattr(node, 'bl_idname', node)!r}")
     notes = [] if changes is None else changes
+    if make_local:
+        node = _in_local_copy(node, notes)
     tree = node.id_data
     refusal = _tree_refusal(tree) or _mapping_refusal(node)
     if refusal:
@@ -75,7 +77,7 @@ def replace_voronoi(node, changes: list | None = None):
     search_notes = [f"'{node.name}': {note}" for note in (_miss_note(node), _speed_note(node)) if note]
     from . import api  # imports this module
     settings = dict(dimensions=node.voronoi_dimensions, feature=node.feature,
-                    distance=node.distance, hash=blender_hash())
+                    distance=node.distance, hash=running_blender_hash())
     try:
         new = api.new_node(tree, **settings)
     except ShaderCompileError as error:
@@ -206,11 +208,41 @@ def _tree_refusal(tree) -> str:
             path = bpy.path.abspath(library.filepath, library=library.parent)
             return (f"the {what} is linked from the library '{path}' and "
                     "read-only here (a change would be lost when the file is saved); convert it in "
-                    "that file, or make it local first (e.g. Object > Relations > Make Local, or "
-                    "make_local() from Python)")
+                    "that file, or convert a local copy (replace_voronoi(node, make_local=True), "
+                    "or the operator's Make Local option)")
         if not datablock.is_editable:
             return f"the {what} is not editable here (a library override?); make it local first"
     return ""
+
+
+def linked_datablock(tree):
+    """The material, world, light or group of ``tree`` that is linked from a library, or None."""
+    return next((d for d in (*_owners(tree), tree) if d.library is not None), None)
+
+
+def _in_local_copy(node, notes: list):
+    """``node`` itself, or, when its tree belongs to data linked from a library, the same
+    node in a local copy of that data (noted), which takes the linked data's name and
+    its users in this file. (``ID.make_local`` leaves data that nothing uses yet, as
+    ``bpy.data.libraries.load`` links it, linked.)"""
+    tree = node.id_data
+    linked = linked_datablock(tree) if tree.bl_idname == "ShaderNodeTree" else None
+    if linked is None:
+        return node
+    library = bpy.path.abspath(linked.library.filepath, library=linked.library.parent)
+    kind = "node group" if linked.id_type == "NODETREE" else linked.id_type.lower()
+    name = node.name
+    local = linked.copy()
+    linked.user_remap(local)
+    local.name = linked.name  # a local name may equal a linked one
+    unused = local.users == 0
+    if unused:
+        local.use_fake_user = True  # saved although nothing uses it yet
+    local_tree = local if local.id_type == "NODETREE" else local.node_tree
+    notes.append(f"'{name}': converted in a local copy of the {kind} '{local.name}' (this file keeps "
+                 f"it now{', with a fake user, as nothing here uses it' if unused else ''}; "
+                 f"the library '{library}' is unchanged)")
+    return local_tree.nodes[name]
 
 
 # --- where the picture changes although every value carries over

@@ -38,6 +38,19 @@ def test_nothing_changes_in_linked_data(facts):
     assert ["Cells", "ShaderNodeTexVoronoi"] in r["before"]["material"]
 
 
+def test_asked_for_a_local_copy_converts_it_and_leaves_the_library_alone(facts):
+    r = facts["linked_library"]["local_copies"]
+    library = facts["linked_library"]["library"]
+    assert r["reopened"] == {"material_linked": False, "plane_uses_it": True, "group_linked": False,
+                             "material_cells": True, "group_node": True}
+    assert r["library_unchanged"]
+    [note] = [n for n in r["notes"] if "local copy" in n]
+    assert "node group 'Textures'" in note and library in note
+    assert "fake user" in note  # nothing used the group: kept all the same
+    assert r["operator"] == ["FINISHED"]
+    assert any("local copy of the material 'Rock'" in message for _, message in r["reports"])
+
+
 def test_the_operator_reports_the_refusal_as_an_error(facts):
     r = facts["linked_library"]
     assert r["operator"] == ["CANCELLED"]

@@ -109,7 +109,8 @@ def convert_with_operator() -> dict:
     polled = ui.CELLULAR_NOISE_OT_replace_voronoi.poll(context)
     reports = []
     result = ui.CELLULAR_NOISE_OT_replace_voronoi.execute(
-        SimpleNamespace(report=lambda kind, message: reports.append([sorted(kind)[0], message])), context)
+        SimpleNamespace(report=lambda kind, message: reports.append([sorted(kind)[0], message]),
+                        make_local=False), context)
     [node] = [n for n in tree.nodes if n.bl_idname == "ShaderNodeGroup"]
     scene.frame_set(10)
     randomness_at_10 = _socket(node.inputs, "Randomness").default_value
@@ -291,7 +292,8 @@ def operator_on_a_group() -> dict:
     nodes[3].select = False
     reports = []
     result = ui.CELLULAR_NOISE_OT_replace_voronoi.execute(
-        SimpleNamespace(report=lambda kind, message: reports.append([sorted(kind)[0], message])),
+        SimpleNamespace(report=lambda kind, message: reports.append([sorted(kind)[0], message]),
+                        make_local=False),
         _editor_context(scene, group))
     return {"result": sorted(result), "reports": reports,
             "kinds": sorted(n.bl_idname for n in group.nodes)}

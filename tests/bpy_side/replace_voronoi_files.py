@@ -47,21 +47,54 @@ def linked_library() -> dict:
     group = bpy.data.node_groups.new("Textures", "ShaderNodeTree")
     group.nodes.new("ShaderNodeTexVoronoi")
     bpy.data.libraries.write(library, {material, group}, fake_user=True)
-    scene, _plane = setup_scene()
+    scene, plane = setup_scene()
     register_addon()
     with bpy.data.libraries.load(library, link=True) as (_source, target):
         target.materials, target.node_groups = ["Rock"], ["Textures"]
+    plane.data.materials.append(bpy.data.materials["Rock"])  # a local object uses the linked material
     tree, group = bpy.data.materials["Rock"].node_tree, bpy.data.node_groups["Textures"]
     before = {"counts": _counts(), "material": _nodes(tree), "group": _nodes(group)}
     refusals = {"material": _refusal(tree.nodes["Cells"]), "group": _refusal(group.nodes[0])}
     tree.nodes["Cells"].select = True
     reports = []
     result = ui.CELLULAR_NOISE_OT_replace_voronoi.execute(
-        SimpleNamespace(report=lambda kind, message: reports.append([sorted(kind)[0], message])),
+        SimpleNamespace(report=lambda kind, message: reports.append([sorted(kind)[0], message]),
+                        make_local=False),
         _editor_context(scene, tree))
     after = {"counts": _counts(), "material": _nodes(tree), "group": _nodes(group)}
     return {"library": library, "refusals": refusals, "operator": sorted(result), "reports": reports,
-            "before": before, "after": after, "linked": tree.library is not None}
+            "before": before, "after": after, "linked": tree.library is not None,
+            "local_copies": _local_copies(library, scene)}
+
+
+def _local_copies(library: str, scene) -> dict:
+    """Asked for, the linked group (replace_voronoi) and material (the operator) are made
+    local and converted; saved and reopened, the conversion stays; the library is as it was."""
+    import hashlib
+
+    from addon import ui
+    import addon
+    digest = hashlib.sha256(open(library, "rb").read()).hexdigest()
+    notes, reports = [], []
+    group = addon.replace_voronoi(bpy.data.node_groups["Textures"].nodes[0], notes, make_local=True)
+    bpy.data.materials["Rock"].node_tree.nodes["Cells"].select = True
+    result = ui.CELLULAR_NOISE_OT_replace_voronoi.execute(
+        SimpleNamespace(report=lambda kind, message: reports.append([sorted(kind)[0], message]),
+                        make_local=True),
+        _editor_context(scene, bpy.data.materials["Rock"].node_tree))
+    converted = os.path.join(os.getcwd(), "converted.blend")
+    group_node_name = group.name
+    bpy.ops.wm.save_as_mainfile(filepath=converted)
+    bpy.ops.wm.open_mainfile(filepath=converted)
+    material, group_tree = bpy.data.materials["Rock"], bpy.data.node_groups["Textures"]
+    plane = next(o for o in bpy.data.objects if o.type == "MESH")
+    return {"notes": notes, "operator": sorted(result), "reports": reports,
+            "reopened": {"material_linked": material.library is not None,
+                         "plane_uses_it": plane.data.materials[0] == material,
+                         "group_linked": group_tree.library is not None,
+                         "material_cells": addon.is_cellular_node(material.node_tree.nodes.get("Cells")),
+                         "group_node": addon.is_cellular_node(group_tree.nodes.get(group_node_name))},
+            "library_unchanged": hashlib.sha256(open(library, "rb").read()).hexdigest() == digest}
 
 
 def non_shader_trees() -> dict:

@@ -59,7 +59,8 @@ def reports() -> dict:
         node.select = node == selected
     shown = []
     ui.CELLULAR_NOISE_OT_replace_voronoi.execute(
-        SimpleNamespace(report=lambda kind, message: shown.append([sorted(kind)[0], message])),
+        SimpleNamespace(report=lambda kind, message: shown.append([sorted(kind)[0], message]),
+                        make_local=False),
         _editor_context(scene, tree))
     return {"changes": changes, "operator": shown,
             "shares": {name: voronoi_replace.blender_miss_share(*args) for name, args in SHARES.items()},
