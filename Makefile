@@ -17,9 +17,14 @@ check: venv
 package: venv
 	$(PY) scripts/build_extension.py
 
+# Test files run two at a time (pytest-xdist, one worker per core; a file stays in one
+# worker, which shares its bpy process among its tests): most of their time is a bpy
+# process starting, compiling shaders and rendering small images on one core.
+XDIST := -n auto --dist loadfile
+
 test: venv check package
-	$(PY) -m pytest tests
-	$(PY45) -m pytest tests -m bpy45
+	$(PY) -m pytest tests $(XDIST)
+	$(PY45) -m pytest tests -m bpy45 $(XDIST)
 
 # The fallback of engines without OSL in EEVEE (Mesa's software OpenGL here): a few
 # minutes per Blender version, seconds per render. .ci/run runs it after make test.
