@@ -30,6 +30,11 @@ from .vocabulary import DIMENSIONS, DISTANCE, EUCLIDEAN_ONLY_FEATURES, FEATURE, 
 BLENDER_FEATURE = {"F1": "F1", "F2": "F2", "F3": "F2", "F4": "F2", "F2_F1": "F2",
                    "SMOOTH_F1": "SMOOTH_F1", "DISTANCE_TO_EDGE": "DISTANCE_TO_EDGE",
                    "N_SPHERE_RADIUS": "N_SPHERE_RADIUS"}
+# The Voronoi node that computes a Blender feature: its F1 is its Smooth F1 with Smoothness
+# 0 (the same code in SVM and GLSL: a Smooth F1 of smoothness 0 runs voronoi_f1), so one
+# node serves both, and EEVEE under 4.5, which compiles every Voronoi of the group, has
+# 64 to compile instead of 90.
+NODE_FEATURE = {"F1": "SMOOTH_F1"}
 # A Seed s moves Blender's pattern by s * SEED_CELLS cells along X, Y, Z and W.
 SEED_CELLS = (7.0, 11.0, 13.0, 17.0)
 # The group's Vector input holds this while nothing is linked to it (its value is
@@ -88,8 +93,10 @@ def equals(tree, socket, code, location=(0, 0)):
 
 
 def leaf_key(dims: str, feature: str, metric: str, normalize: bool) -> tuple:
-    """The Voronoi node that renders these settings: the metric only where Blender uses
-    it (not in 1D, Distance to Edge, N-Sphere Radius), Normalize where it changes a value."""
+    """The Voronoi node that renders these settings of a Blender feature: its NODE_FEATURE,
+    the metric only where Blender uses it (not in 1D, Distance to Edge, N-Sphere Radius),
+    Normalize where it changes a value."""
+    feature = NODE_FEATURE.get(feature, feature)
     if dims == "1D" or feature in EUCLIDEAN_ONLY_FEATURES:
         metric = DISTANCE.default
     return dims, feature, metric, bool(normalize) and feature != "N_SPHERE_RADIUS"
@@ -99,8 +106,12 @@ def leaves() -> list[tuple]:
     """(dimensions, Blender feature, metric, normalize) of every Voronoi node the group holds."""
     return list(dict.fromkeys(
         leaf_key(d.identifier, feature, m.identifier, n) for d in DIMENSIONS.choices
-        for feature in dict.fromkeys(BLENDER_FEATURE.values())
-        for m in DISTANCE.choices for n in (False, True)))
+        for feature in node_features() for m in DISTANCE.choices for n in (False, True)))
+
+
+def node_features() -> list[str]:
+    """The Voronoi features the group's nodes have (one inner group per dimension each)."""
+    return list(dict.fromkeys(NODE_FEATURE.get(f, f) for f in BLENDER_FEATURE.values()))
 
 
 def _vector_math(tree, operation, a, b, location):
@@ -210,18 +221,25 @@ def _fill_feature(dims: str, feature: str):
 
 
 def _fill_dimensions(dims: str, version: str):
-    """One dimension: the Blender features' groups, picked by the Feature input (each
-    of our features shows its BLENDER_FEATURE; F2-F1's Distance is F2 minus F1)."""
+    """One dimension: the Voronoi features' groups, picked by the Feature input (each
+    of our features shows its BLENDER_FEATURE; F2-F1's Distance is F2 minus F1). The
+    Smooth F1 group gets Smoothness 0 where the feature is not Smooth F1: Blender's F1."""
     def fill(tree, group_in):
         sources = {name: _socket(group_in.outputs, name) for name, _type in PART_INPUTS}
-        shown = {}
-        for row, feature in enumerate(dict.fromkeys(BLENDER_FEATURE.values())):
+        feature_code = _socket(group_in.outputs, "Feature")
+        is_smooth = equals(tree, feature_code, FEATURE.code("SMOOTH_F1"), (0, -1200))
+        smooth_sources = dict(sources, Smoothness=math(tree, "MULTIPLY", sources["Smoothness"],
+                                                       is_smooth, (100, -1200)))
+        by_node_feature = {}
+        for row, feature in enumerate(node_features()):
             part = _part(f"{PART_PREFIX} {dims} {feature}", version, PART_INPUTS,
                          _fill_feature(dims, feature))
-            shown[feature] = _group_node(tree, part, sources, (200, 600 - 250 * row))
+            by_node_feature[feature] = _group_node(
+                tree, part, smooth_sources if feature == "SMOOTH_F1" else sources, (200, 600 - 250 * row))
+        shown = {f: by_node_feature[NODE_FEATURE.get(f, f)] for f in BLENDER_FEATURE.values()}
         order = [FEATURE.default] + [c.identifier for c in FEATURE.choices
                                      if c.identifier != FEATURE.default]
-        pick = _selector(tree, _socket(group_in.outputs, "Feature"), FEATURE, 500, -1000)
+        pick = _selector(tree, feature_code, FEATURE, 500, -1000)
         outputs = {}
         for column, (name, _socket_type, osl_type) in enumerate(PART_OUTPUTS):
             per_feature = {ours: _socket(shown[BLENDER_FEATURE[ours]].outputs, name) for ours in order}

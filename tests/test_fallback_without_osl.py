@@ -109,8 +109,10 @@ def test_the_sidebar_line_names_what_the_fallback_cannot_show():
     assert vocab.HASH.choice(other).label in fallback.differences({"hash": other}, major)
 
 
-def test_the_group_holds_one_voronoi_per_setting_blender_has():
+def test_the_group_holds_one_voronoi_per_setting_blender_has_f1_in_smooth_f1():
+    """Per dimension, 2D-4D: F2 and Smooth F1 (which renders F1 with Smoothness 0) x 4
+    metrics x Normalize, Distance to Edge x Normalize, N-Sphere Radius; 1D, no metrics."""
     leaves = fallback.leaves()
-    assert len(leaves) == len(set(leaves)) == 90
-    assert fallback.leaf_key("1D", "F1", "MANHATTAN", True) == ("1D", "F1", "EUCLIDEAN", True)
+    assert len(leaves) == len(set(leaves)) == 3 * (2 * 4 * 2 + 2 + 1) + (2 * 2 + 2 + 1)  # 64
+    assert fallback.leaf_key("1D", "F1", "MANHATTAN", True) == ("1D", "SMOOTH_F1", "EUCLIDEAN", True)
     assert fallback.leaf_key("3D", "N_SPHERE_RADIUS", "CHEBYCHEV", True) in leaves

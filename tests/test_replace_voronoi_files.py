@@ -13,7 +13,7 @@ pytestmark = pytest.mark.bpy45
 SIDE = "tests.bpy_side.replace_voronoi_files"
 FUNCTIONS = ("linked_library", "non_shader_trees", "append_reuses_group")
 TEXTS = 13  # cellular_noise.osl, its 11 variants and cellular_noise_coordinates.osl
-PARTS = 4 + 4 * 5  # the fallback's inner groups: per dimension, and per dimension and Blender feature
+PARTS = 4 + 4 * 4  # the fallback's inner groups: per dimension, and per dimension and Voronoi feature
 
 
 @pytest.fixture(scope="module")
