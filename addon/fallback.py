@@ -11,8 +11,9 @@ elsewhere the Factor is 0 and the Mix passes what this module builds: Blender's 
 Texture with the settings that map (docs/design.md#fallback-without-osl).
 
 Dimensions, Feature, Distance and Normalize are node properties of Voronoi, not
-sockets, so the group holds one Voronoi node per combination that Blender has (90) and
-picks one with Math Compare and Mix nodes fed by the group's settings. An instance's
+sockets, so the group holds a Voronoi node for every combination that Blender has (64
+nodes for 90 combinations: see NODE_FEATURE) and picks one with Math Compare and Mix
+nodes fed by the group's settings. An instance's
 settings are constants, which Cycles (SVM) and EEVEE fold before compiling: only the
 chosen Voronoi is compiled (5.x; 4.5's EEVEE compiles all of them: README, Where it
 renders).
