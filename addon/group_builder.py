@@ -173,8 +173,6 @@ def build_internals(tree) -> tuple[bool, str]:
         tree, coordinates, COORDINATES_NODE_NAME, (-350, -450))
     runs_osl_node, runs_ok, runs_error = _coordinates_node(tree, runs_osl_node, RUNS_OSL_NODE_NAME,
                                                            (-350, -750))
-    if coordinates_ok and not runs_ok:
-        coordinates_ok, coordinates_error = runs_ok, runs_error
     generated = tree.nodes.new("ShaderNodeTexCoord")
     generated.location = (-700, -450)
     group_in = tree.nodes.new("NodeGroupInput")
@@ -187,8 +185,8 @@ def build_internals(tree) -> tuple[bool, str]:
     # instances' settings need even while the shader does not compile.
     setting_sources = _menu_switches(tree, group_in)
     ok, message = compile_script_node(script)
-    if ok and not coordinates_ok:
-        ok, message = False, coordinates_error
+    if ok and not (coordinates_ok and runs_ok):
+        ok, message = False, coordinates_error or runs_error
     tree[ERROR_KEY] = message
     variants = []
     if ok and uses_variants(tree):
@@ -208,7 +206,7 @@ def build_internals(tree) -> tuple[bool, str]:
         inputs = {value.socket: find_socket(group_in.outputs, value.socket) for value in VALUE_INPUTS}
         # From a node whose every output is a constant: OSL puts the 1 into the Mix
         # Factors and folds them. Taken from the coordinates node, whose Coordinates vary,
-        # it stays a link, and each output's Mix cost 84 instructions a query (docs/design.md).
+        # it stayed a link (84 instructions a query more for a used output: docs/design.md).
         runs_osl = runs_osl_node.outputs["RunsOSL"]
         instead = fallback.build(tree, inputs, generated.outputs["Generated"], setting_sources,
                                  runs_osl, tree.get(VERSION_KEY, ""))

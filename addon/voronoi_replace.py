@@ -201,18 +201,24 @@ def _tree_refusal(tree) -> str:
                 "(Cycles OSL): replace_voronoi converts the Voronoi Texture nodes of shader trees "
                 "only (materials, worlds, lights and shader node groups)")
     for datablock in (*_owners(tree), tree):
-        kind = "node group" if datablock.id_type == "NODETREE" else datablock.id_type.lower()
-        what = f"{kind} '{datablock.name}'"
+        what = f"{_kind(datablock)} '{datablock.name}'"
         if datablock.library is not None:
-            library = datablock.library
-            path = bpy.path.abspath(library.filepath, library=library.parent)
-            return (f"the {what} is linked from the library '{path}' and "
+            return (f"the {what} is linked from the library '{_library_path(datablock)}' and "
                     "read-only here (a change would be lost when the file is saved); convert it in "
                     "that file, or convert a local copy (replace_voronoi(node, make_local=True), "
                     "or the operator's Make Local option)")
         if not datablock.is_editable:
             return f"the {what} is not editable here (a library override?); make it local first"
     return ""
+
+
+def _kind(datablock) -> str:
+    return "node group" if datablock.id_type == "NODETREE" else datablock.id_type.lower()
+
+
+def _library_path(datablock) -> str:
+    library = datablock.library
+    return bpy.path.abspath(library.filepath, library=library.parent)
 
 
 def linked_datablock(tree):
@@ -229,9 +235,7 @@ def _in_local_copy(node, notes: list):
     linked = linked_datablock(tree) if tree.bl_idname == "ShaderNodeTree" else None
     if linked is None:
         return node
-    library = bpy.path.abspath(linked.library.filepath, library=linked.library.parent)
-    kind = "node group" if linked.id_type == "NODETREE" else linked.id_type.lower()
-    name = node.name
+    library, kind, name = _library_path(linked), _kind(linked), node.name
     local = linked.copy()
     linked.user_remap(local)
     local.name = linked.name  # a local name may equal a linked one
