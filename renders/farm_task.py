@@ -53,6 +53,14 @@ def record_path(out: Path, stem: str, frame: int, attempt: str) -> Path:
     return state_folder(out) / "records" / f"{stem}_{frame:04d}.{attempt}.json"
 
 
+def write_record(path: Path, record: dict):
+    """Write a record whole or not at all: the submit host polls the records while tasks
+    write them, and a file it opens between create and write would be empty."""
+    partial = path.with_name(f".partial-{path.name}")  # outside the records' *.json glob
+    partial.write_text(json.dumps(record))
+    os.replace(partial, path)
+
+
 def renderer_command(renderer: str, blend: str, output: str, threads: int, frame: int) -> list[str]:
     if renderer.startswith(BPY_PREFIX):
         return [renderer[len(BPY_PREFIX):], str(FARM_BPY), "frame", blend, str(frame), output,
@@ -97,7 +105,7 @@ def render_frame(blend: str, out: str, stem: str, threads: str, renderer: str,
               **{key.lower(): os.environ.get(key) for key in SLURM_IDS}, "outcome": "running"}
     path = record_path(out_folder, stem, number, attempt)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(record))
+    write_record(path, record)
     start = time.monotonic()
     command = renderer_command(renderer, blend, pattern, int(threads), number)
     print("farm task:", " ".join(command), flush=True)
@@ -120,7 +128,7 @@ def render_frame(blend: str, out: str, stem: str, threads: str, renderer: str,
     except RuntimeError as error:
         record["outcome"] = f"failed: renderer exit status {status}; {error}"
         partial.unlink(missing_ok=True)
-    path.write_text(json.dumps(record))
+    write_record(path, record)
     print(f"farm task: frame {number}: {record['outcome']} in {record['seconds']} s", flush=True)
     return 0 if record["outcome"] == "done" else 1
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from renders import farm, farm_engines, farm_frames
+from renders import farm, farm_engines, farm_frames, farm_task
 from renders.farm_task import record_path, state_folder
 
 SMALL = ["--resolution", "64x48", "--samples", "1", "--poll", "0.5"]
@@ -169,6 +169,28 @@ def test_auto_engine_renders_locally_when_no_slurm_controller_answers(tmp_path, 
     args.engine = "slurm"
     with pytest.raises(farm.FarmError, match="--engine slurm: sbatch is on PATH but no Slurm"):
         farm.choose_engine(args, tmp_path)
+
+
+# --- records ----------------------------------------------------------------------------
+
+def test_a_record_being_written_is_never_read_half_done(tmp_path, monkeypatch):
+    """The submit host reads the records while tasks write them (a CI run once read an
+    empty one): at the moment a record lands, every record the farm can see is whole."""
+    path = record_path(tmp_path, "flake", 1, "a1")
+    path.parent.mkdir(parents=True)
+    seen = []
+
+    def replace(source, target):
+        seen.append(farm.frame_records(tmp_path, "flake"))  # the partial file is written
+        real_replace(source, target)
+
+    real_replace = os.replace
+    monkeypatch.setattr(farm_task.os, "replace", replace)
+    farm_task.write_record(path, {"frame": 1, "outcome": "running"})
+    farm_task.write_record(path, {"frame": 1, "outcome": "done"})
+    assert seen == [[], [{"frame": 1, "outcome": "running"}]]
+    assert farm.frame_records(tmp_path, "flake") == [{"frame": 1, "outcome": "done"}]
+    assert [p.name for p in path.parent.iterdir()] == [path.name]
 
 
 # --- the local pool, for real -----------------------------------------------------------
