@@ -9,9 +9,8 @@ functions that have a source file) in a cache folder keyed by the generator's so
 ``build/numba-cache/<digest>/`` in the repository, or ``$NUMBA_CACHE_DIR/<digest>/``.
 Compiled code is cached there too, so only the first run after a change compiles.
 
-Distances are "metric values" (squared for Euclidean, sum of |x|^p for Minkowski).
-Box values sum their axes from the last to the first, so that a partial sum over the
-last axes never exceeds the full value: the ring and oracle searches prune on it.
+Distances are "metric values" (squared for Euclidean, sum of |x|^p for Minkowski):
+``metrics`` defines them, the boxes' values and the roots.
 """
 from __future__ import annotations
 
@@ -31,15 +30,15 @@ from numba import njit
 
 from addon import vocabulary as vocab
 
-from . import hashes
+from . import hashes, metrics
 
 _REPO = Path(__file__).resolve().parent.parent
 
 
 # The sources compiled code depends on: numba notices a change of the file that holds a
 # function, not of the functions and constants it uses from other files.
-COMPILED_SOURCES = ("generator/kernels.py", "generator/hashes.py", "generator/reference.py",
-                    "generator/oracle.py", "addon/vocabulary.py")
+COMPILED_SOURCES = ("generator/kernels.py", "generator/hashes.py", "generator/metrics.py",
+                    "generator/reference.py", "generator/oracle.py", "addon/vocabulary.py")
 
 
 def _digest() -> str:
@@ -52,8 +51,6 @@ def _digest() -> str:
 CACHE_DIR = Path(os.environ.get("NUMBA_CACHE_DIR") or _REPO / "build" / "numba-cache") / _digest()
 numba.config.CACHE_DIR = str(CACHE_DIR)  # the cache locator reads it when a function compiles
 
-EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = (vocab.DISTANCE.code(name) for name in (
-    "EUCLIDEAN", "MANHATTAN", "CHEBYCHEV", "MINKOWSKI"))
 SALT_POINT, SALT_SPLIT, SALT_COLOR, SALT_RANDOM = (
     hashes.SALT_POINT, hashes.SALT_SPLIT, hashes.SALT_COLOR, hashes.SALT_RANDOM)
 UNIT = hashes.UNIT
@@ -381,8 +378,7 @@ Params = namedtuple("Params", "d n metric p hash depth split_probability gradien
 def ring_limit(metric: int, p: float, d: int) -> int:
     """Rings of level-0 cells the exactness search may need: each level-0 cell holds a
     point, so F_n < 2 d^(1/p) (the diagonal of a 2-cell block in the metric)."""
-    exponent = {EUCLIDEAN: 2.0, MANHATTAN: 1.0, CHEBYSHEV: math.inf}.get(metric, p)
-    return int(math.floor(2.0 * d ** (1.0 / exponent))) + 2
+    return int(math.floor(2.0 * d ** (1.0 / metrics.exponent(metric, p)))) + 2
 
 
 def params(s, n: int) -> Params:
@@ -410,43 +406,6 @@ def in_threads(kernel, P, queries, *args, outputs):
         return run(slice(0, m))
     with ThreadPoolExecutor(parts) as pool:
         list(pool.map(run, slices))
-
-
-# ------------------------------------------------------------------ metric --------------
-
-
-@njit(cache=True)
-def term(P, x):
-    """One axis' contribution to a metric value, for |x| = x >= 0."""
-    if P.metric == EUCLIDEAN:
-        return x * x
-    if P.metric == MINKOWSKI:
-        return x ** P.p
-    return x
-
-
-@njit(cache=True)
-def combine(P, acc, t):
-    return max(acc, t) if P.metric == CHEBYSHEV else acc + t
-
-
-@njit(cache=True)
-def from_chebyshev(P, t):
-    """A lower bound, in metric-value form, for points at Chebyshev distance >= t."""
-    return term(P, max(t, 0.0))
-
-
-@njit(cache=True)
-def metric_values(diff, metric, p):
-    """Metric values of difference vectors (m, d), axes summed first to last."""
-    P = Params(diff.shape[1], 1, metric, p, 0, 0, 0.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, 0, 0)
-    out = np.empty(diff.shape[0])
-    for i in range(diff.shape[0]):
-        acc = 0.0
-        for k in range(diff.shape[1]):
-            acc = combine(P, acc, term(P, abs(diff[i, k])))
-        out[i] = acc
-    return out
 
 
 # ------------------------------------------------------------------ grid ----------------
@@ -519,23 +478,14 @@ def point_value(P, q, x, level):
     acc = 0.0
     for k in range(P.d):
         point = (x[k] + place(P, f[k])) * size
-        acc = combine(P, acc, term(P, abs(point - q[k])))
+        acc = metrics.add_axis(P, acc, abs(point - q[k]))
     return acc
-
-
-@njit(cache=True)
-def axis_gap(q, lo, size):
-    return max(max(lo - q, q - (lo + size)), 0.0)
 
 
 @njit(cache=True)
 def box_value(P, q, x, level):
-    """Metric value from q to the box of cell (x, level), last axis first."""
-    size = level_size(level)
-    acc = 0.0
-    for k in range(P.d - 1, -1, -1):
-        acc = combine(P, acc, term(P, axis_gap(q[k], x[k] * size, size)))
-    return acc
+    """Metric value from q to the box of cell (x, level)."""
+    return metrics.box_value(P, q, x, level_size(level))
 
 
 @njit(cache=True)

@@ -8,7 +8,7 @@ cells; the answer is exact for that point):
 1. an upper bound U on F_n: the n-th smallest value of n actual points, one leaf in
    each level-0 cell of the 3^d block around q (in 1D the 5 cells around q);
 2. every level-0 cell whose box value is <= U (the box of any nearer point is nearer
-   still), enumerated over the block of Chebyshev radius floor(distance(U)) + 2 axis by
+   still), enumerated over the block of Chebychev radius floor(distance(U)) + 2 axis by
    axis, a block of cells dropped once its gaps on the axes chosen so far exceed U;
 3. those cells, nearest box first, expanded depth first to their leaves, dropping
    boxes farther than the n-th smallest point value found so far (at most U);
@@ -21,12 +21,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from . import kernels
+from . import kernels, metrics
 from .kernels import MAX_D, box_value, point_value, splits
-from .kernels import MINKOWSKI
-from .reference import (BLENDER_EDGE_SEPARATION, BLENDER_HASHES, CHEBYSHEV,
-                        DISTANCE_TO_EDGE, EUCLIDEAN, MANHATTAN, N_SPHERE_RADIUS, Settings,
-                        located, n_searched)
+from .reference import (BLENDER_EDGE_SEPARATION, BLENDER_HASHES, DISTANCE_TO_EDGE,
+                        N_SPHERE_RADIUS, Settings, located, n_searched)
 
 
 # A box's value and the value of a point on its boundary (Blender's placement puts points
@@ -54,7 +52,7 @@ def _upper_bound(P, q, c0):
 
 @njit(cache=True)
 def _level0_cells(P, q, c0, radius, bound):
-    """Level-0 cells (c, d) within Chebyshev radius of c0 whose box value is <= bound."""
+    """Level-0 cells (c, d) within Chebychev radius of c0 whose box value is <= bound."""
     d = P.d
     found = np.empty((64, d), np.int64)
     count = 0
@@ -67,8 +65,7 @@ def _level0_cells(P, q, c0, radius, bound):
         if x[k] > c0[k] + radius:
             k += 1
             continue
-        gap = kernels.axis_gap(q[k], float(x[k]), 1.0)
-        gaps[k] = kernels.combine(P, gaps[k + 1], kernels.term(P, gap))
+        gaps[k] = metrics.box_axis(P, gaps[k + 1], q, x, k, 1.0)
         if gaps[k] > bound * SLACK:
             continue
         if k > 0:
@@ -99,21 +96,11 @@ def _push_children(stack, stack_levels, top, parent, level, order):
 
 
 @njit(cache=True)
-def _reach(P, bound):
-    """The distance of a metric value (how far from the query the bound reaches)."""
-    if P.metric == EUCLIDEAN:
-        return np.sqrt(bound)
-    if P.metric == MANHATTAN or P.metric == CHEBYSHEV:
-        return bound
-    return bound ** (1.0 / P.p)
-
-
-@njit(cache=True)
 def _one(P, q, best, best_cells, best_levels):
     d = P.d
     c0 = np.floor(q).astype(np.int64)
     bound = _upper_bound(P, q, c0)
-    reach = _reach(P, bound)
+    reach = metrics.distance(P, bound)
     cells = _level0_cells(P, q, c0, int(np.floor(reach)) + 2, bound)
     # nearest level-0 cells first, so that the running bound shrinks early
     boxes = np.empty(len(cells))
@@ -200,7 +187,7 @@ def _leaves_within(P, q, bound):
     """Every leaf whose box value from q is <= bound: (cells (k, d), levels (k,))."""
     d = P.d
     c0 = np.floor(q).astype(np.int64)
-    reach = _reach(P, bound)
+    reach = metrics.distance(P, bound)
     roots = _level0_cells(P, q, c0, int(np.floor(reach)) + 2, bound)
     stack = roots.copy()
     stack_levels = np.zeros(len(roots), np.int64)
@@ -229,14 +216,6 @@ def _leaves_within(P, q, bound):
 
 
 @njit(cache=True)
-def _value(P, diff):
-    acc = 0.0
-    for k in range(P.d):
-        acc = kernels.combine(P, acc, kernels.term(P, abs(diff[k])))
-    return acc
-
-
-@njit(cache=True)
 def _feature_one(P, q, feature, smoothness, separation, out_color, out_point):
     """(distance, random, radius, tie) of one query; colour and point into the outputs.
     tie: F1 and F2 are equal, so the nearest point (and N-Sphere Radius) is ambiguous."""
@@ -258,12 +237,7 @@ def _feature_one(P, q, feature, smoothness, separation, out_color, out_point):
         _one(P, p1[:d].copy(), around, best_cells, best_levels)
         # p1 itself is at 0; an exact tie at 0 (another point at p1) leaves 0 too
         return 0.0, random, np.sqrt(around[1]) / 2.0, tie
-    if P.metric == EUCLIDEAN:
-        f1 = np.sqrt(best[0])
-    elif P.metric == MINKOWSKI:
-        f1 = best[0] ** (1.0 / P.p)
-    else:
-        f1 = best[0]
+    f1 = metrics.distance(P, best[0])
     if feature == DISTANCE_TO_EDGE:
         x[:d] = best_cells[1]
         kernels.feature_point(P, x, best_levels[1], point)
@@ -295,7 +269,7 @@ def _feature_one(P, q, feature, smoothness, separation, out_color, out_point):
     if smoothness == 0.0:
         return f1, random, 0.0, tie
     reach = f1 + smoothness
-    leaves, levels = _leaves_within(P, q, kernels.term(P, reach) * (1.0 + 1e-9))
+    leaves, levels = _leaves_within(P, q, metrics.term(P, reach) * (1.0 + 1e-9))
     weight_sum = 1.0
     color_sum = out_color.copy()
     point_sum = p1[:d].copy()
@@ -309,14 +283,7 @@ def _feature_one(P, q, feature, smoothness, separation, out_color, out_point):
         kernels.feature_point(P, x, levels[i], point)
         for k in range(d):
             diff[k] = point[k] - q[k]
-        value = _value(P, diff)
-        if P.metric == EUCLIDEAN:
-            dist = np.sqrt(value)
-        elif P.metric == MINKOWSKI:
-            dist = value ** (1.0 / P.p)
-        else:
-            dist = value
-        t = (dist - f1) / smoothness
+        t = (metrics.distance(P, metrics.value(P, diff)) - f1) / smoothness
         if t >= 1.0:
             continue
         weight = (1.0 - t) ** 2

@@ -17,13 +17,13 @@ Traversal of one query q (in cell units, q = Vector * Scale):
    searched depth first, children in depth order, skipping boxes farther than F_n.
 3. Exactness: if F_n exceeds the metric value of the gap to everything outside the
    radius-2 neighborhood (the 2^d far corners, +-2 on every axis, and the slabs at +-3;
-   until 1.3.0 a Chebyshev bound of it), search level-0 cells ring by ring (with the
+   until 1.3.0 a Chebychev bound of it), search level-0 cells ring by ring (with the
    metric's own box distance) until the ring's lower bound reaches F_n. Each level-0
    cell holds at least one point, so F_n < 2 d^(1/p) and at most floor(2 d^(1/p)) + 2
    rings are needed: the search is bounded.
 
 Distances are kept in "metric value" form (squared for Euclidean, sum of |x|^p for
-Minkowski), and thresholds are converted to it, so the loop needs no roots.
+Minkowski; ``metrics``), and thresholds are converted to it, so the loop needs no roots.
 """
 from __future__ import annotations
 
@@ -32,16 +32,14 @@ from dataclasses import dataclass, field, make_dataclass, replace
 import numpy as np
 from numba import njit
 
-from . import hashes, kernels
-from .kernels import (MAX_D, box_value, from_chebyshev, insert, point_value, splits,
-                      level_size)
+from . import kernels, metrics
+from .kernels import MAX_D, box_value, insert, point_value, splits, level_size
+from .metrics import CHEBYCHEV, EUCLIDEAN, MANHATTAN, MINKOWSKI, Metric  # noqa: F401 (re-exported)
 from .tables import DIMENSIONS, tables
 
 from addon import vocabulary as vocab
 from addon.vocabulary import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH  # noqa: F401 (re-exported)
 
-EUCLIDEAN, MANHATTAN, CHEBYSHEV, MINKOWSKI = (kernels.EUCLIDEAN, kernels.MANHATTAN,
-                                              kernels.CHEBYSHEV, kernels.MINKOWSKI)
 F2_MINUS_F1 = vocab.FEATURE.code("F2_F1")
 SMOOTH_F1 = vocab.FEATURE.code("SMOOTH_F1")
 DISTANCE_TO_EDGE = vocab.FEATURE.code("DISTANCE_TO_EDGE")
@@ -137,22 +135,6 @@ def located(q: np.ndarray) -> np.ndarray:
     return cell + local.astype(np.float64)
 
 
-class Metric:
-    """Distances of difference vectors in a metric, and metric values back to distances."""
-
-    def __init__(self, code: int, exponent: float):
-        self.code, self.p = code, float(exponent)  # code: the Metric setting
-
-    def value(self, diff: np.ndarray) -> np.ndarray:
-        diff = np.asarray(diff, dtype=np.float64)
-        flat = np.ascontiguousarray(diff.reshape(-1, diff.shape[-1]))
-        return kernels.metric_values(flat, self.code, self.p).reshape(diff.shape[:-1])
-
-    def distance(self, value):
-        value = value if isinstance(value, np.ndarray) else float(value)
-        return _metric_distance(self.code, self.p, value)
-
-
 @dataclass
 class Search:
     """The n best (metric value, leaf) per query, with visit counts."""
@@ -168,21 +150,6 @@ class Search:
 
 
 # ------------------------------------------------------------- one query, compiled ------
-
-@njit(cache=True)
-def _metric_distance(metric, p, value):
-    """Distance from a metric value (squared for Euclidean, sum |x|^p for Minkowski)."""
-    if metric == EUCLIDEAN:
-        return np.sqrt(value)
-    if metric == MINKOWSKI:
-        return value ** (1.0 / p)
-    return value
-
-
-@njit(cache=True)
-def _distance(P, value):
-    return _metric_distance(P.metric, P.p, value)
-
 
 @njit(cache=True)
 def _point_cell(P, x, level, L, out):
@@ -243,7 +210,7 @@ def _radius_visit(P, q, x, level, value, B):
         _point_cell(P, x, level, ctx[QUERY_LEVEL], cell)
         if _in_neighborhood(P, cell, ctx):
             return  # counted in the neighborhood
-    t = (_distance(P, value) - acc[A_F1]) / acc[A_S]
+    t = (metrics.distance(P, value) - acc[A_F1]) / acc[A_S]
     weight = max(0.0, 1.0 - t) ** 2
     color = np.zeros(3)
     random = kernels.leaf_color_random(P, x, level, color)
@@ -375,10 +342,9 @@ def _search_one(P, q, worley, exact, T, B, S):
     if worley:
         for nid in worley_order:
             gap = 0.0
-            for k in range(d):
-                o = neighbors[nid, k]
-                g = o - u[k] if o > 0 else (-o - 1 + u[k] if o < 0 else 0.0)
-                gap = kernels.combine(P, gap, kernels.term(P, g * size))
+            for k in range(d):  # the gap to the neighbor's box, in leaf sizes, then in cells
+                g = metrics.axis_gap(u[k], neighbors[nid, k], 1.0)
+                gap = metrics.add_axis(P, gap, g * size)
             if best[P.n - 1] <= gap:
                 continue
             for k in range(d):
@@ -393,7 +359,7 @@ def _search_one(P, q, worley, exact, T, B, S):
                     k += 1
                 o = neighbors[nid, k]
                 t = abs(o) - 0.5 + (a[k] if o < 0 else -a[k])
-                if best[P.n - 1] <= from_chebyshev(P, t * size):
+                if best[P.n - 1] <= metrics.from_chebychev(P, t * size):
                     break
             for k in range(d):  # canonical offset to real: r[perm[k]] = s * o[k]
                 x[perm[k]] = cell[perm[k]] + signs[perm[k]] * neighbors[nid, k]
@@ -403,12 +369,12 @@ def _search_one(P, q, worley, exact, T, B, S):
     # 3. exactness: level-0 cells ring by ring, once F_n exceeds the metric value below
     # which nothing outside the neighborhood is: the slabs at offset +-3 of some axis, and
     # (not in 1D, where the neighborhood is all of -2..2) the far corners, +-2 on every axis
-    outside = kernels.term(P, (2.5 - a[0]) * size)
+    outside = metrics.term(P, (2.5 - a[0]) * size)
     if d > 1:
         corners = 0.0
-        for k in range(d):
-            corners = kernels.combine(P, corners, min(kernels.term(P, (1.0 + u[k]) * size),
-                                                      kernels.term(P, (2.0 - u[k]) * size)))
+        for k in range(d):  # the nearer of the corners' gaps (2 - u or 1 + u) on each axis
+            corners = min(metrics.add_axis(P, corners, (1.0 + u[k]) * size),
+                          metrics.add_axis(P, corners, (2.0 - u[k]) * size))
         outside = min(outside, corners)
     if not exact or best[P.n - 1] <= outside:
         return
@@ -418,7 +384,7 @@ def _search_one(P, q, worley, exact, T, B, S):
         cell[k] = np.int64(np.floor(q[k]))
         m0 = min(m0, min(q[k] - cell[k], 1.0 - (q[k] - cell[k])))
     for r in range(P.ring_limit + 1):
-        if r >= 1 and best[P.n - 1] <= from_chebyshev(P, r - 1 + m0):
+        if r >= 1 and best[P.n - 1] <= metrics.from_chebychev(P, r - 1 + m0):
             return
         _ring(P, q, cell, r, level == 0, identity_order, identity_frame, B, path,
               next_child, x, offset)
@@ -447,8 +413,7 @@ def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child,
             continue
         on_ring[k] = on_ring[k + 1] or abs(o[k]) == r
         x[k] = cell[k] + o[k]
-        gap = kernels.axis_gap(q[k], float(x[k]), 1.0)
-        partial[k] = kernels.combine(P, partial[k + 1], kernels.term(P, gap))
+        partial[k] = metrics.box_axis(P, partial[k + 1], q, x, k, 1.0)
         if partial[k] >= best[P.n - 1]:
             continue
         if k > 0:
@@ -550,7 +515,7 @@ def _features_all(P, qs, worley, exact, T, feature, smoothness, separation, once
             _search_one(P, q, worley, exact, T, B2, S)
             distance[i] = acc[A_EDGE]
         else:  # Smooth F1
-            f1 = _distance(P, first)
+            f1 = metrics.distance(P, first)
             distance[i] = f1
             if smoothness > 0.0:
                 acc[A_F1] = f1
@@ -562,7 +527,7 @@ def _features_all(P, qs, worley, exact, T, feature, smoothness, separation, once
                     acc[A_POSITION + k] = p1[k]
                 acc[A_RANDOM] = random[i]
                 ctx[MODE] = 1
-                bound = np.full(P.n, kernels.term(P, f1 + smoothness))
+                bound = np.full(P.n, metrics.term(P, f1 + smoothness))
                 _search_one(P, q, worley, exact, T, (bound, B[1], B[2], counter, ctx, acc), S)
                 weight = acc[A_WEIGHT]
                 distance[i] = f1 - smoothness / 4.0 * (weight - 1.0)
@@ -808,25 +773,6 @@ def evaluate(vectors, w, settings: Settings, *, exact: bool = True,
 # ------------------------------------------------- Blender's Smooth F1, replayed --------
 
 @njit(cache=True)
-def _blender_distance(P, delta):
-    """Blender's voronoi_distance of a difference (its metric, not a metric value)."""
-    d = P.d
-    if d == 1:
-        return abs(delta[0])
-    acc = 0.0
-    for k in range(d):
-        if P.metric == CHEBYSHEV:
-            acc = max(acc, abs(delta[k]))
-        elif P.metric == MANHATTAN:
-            acc += abs(delta[k])
-        elif P.metric == MINKOWSKI:
-            acc += abs(delta[k]) ** P.p
-        else:
-            acc += delta[k] * delta[k]
-    return _distance(P, acc)
-
-
-@njit(cache=True)
 def _mix(a, b, h):  # OSL's mix
     return a * (1.0 - h) + b * h
 
@@ -870,7 +816,7 @@ def _blender_smooth_all(P, qs, smoothness, distance, color, position, random):
             for k in range(d):
                 point[k] = (x[k] - cell[k]) + kernels.place(P, f[k])
                 delta[k] = point[k] - local[k]
-            dist = _blender_distance(P, delta)
+            dist = metrics.distance(P, metrics.value(P, delta))  # Blender's voronoi_distance
             if h == -1.0:
                 h = 1.0
             else:

@@ -1,0 +1,129 @@
+"""The Distance setting's metrics, written once for the reference model and the oracle.
+
+Euclidean, Manhattan, Chebychev and Minkowski (named and coded in addon/vocabulary.py).
+The searches compare "metric values", so that they need no roots: the squared distance
+for Euclidean, the sum of |x|^p for Minkowski, the distance itself for the others.
+- ``term``: the value of a distance along one axis (the inverse of ``distance``);
+- ``add_axis``: a value with one more axis (the terms' sum, for Chebychev their maximum);
+- ``value``: the value of a difference vector, axes added first to last;
+- ``distance``: the distance of a value (its root);
+- ``box_axis`` / ``box_value``: the value from a query to a cell's box, the pruning bound,
+  axes added from the last to the first, so that a partial value over the last axes never
+  exceeds the whole (the ring and oracle searches prune on it);
+- ``from_chebychev``: the value below which no point at a Chebychev distance is;
+- ``exponent``: the metric's p.
+Adding a metric takes a choice in vocabulary.DISTANCE and its branches here.
+
+The compiled functions take P, any tuple with the fields metric (the code), p (the
+Minkowski exponent) and d (the dimensions): kernels.Params, or ``Metric``'s.
+"""
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from addon import vocabulary as vocab
+
+EUCLIDEAN, MANHATTAN, CHEBYCHEV, MINKOWSKI = (vocab.DISTANCE.code(name) for name in (
+    "EUCLIDEAN", "MANHATTAN", "CHEBYCHEV", "MINKOWSKI"))
+
+
+def exponent(metric: int, p: float) -> float:
+    """p of the metric: the distance of (x, .., x) on d axes is x d^(1/p)."""
+    return {EUCLIDEAN: 2.0, MANHATTAN: 1.0, CHEBYCHEV: math.inf}.get(metric, float(p))
+
+
+@njit(cache=True)
+def term(P, x):
+    """The metric value of a distance x >= 0 along one axis (|x|^2, |x|^p, |x|)."""
+    if P.metric == EUCLIDEAN:
+        return x * x
+    if P.metric == MINKOWSKI:
+        return x ** P.p
+    return x
+
+
+@njit(cache=True)
+def add_axis(P, acc, x):
+    """The value acc of some axes with one more axis, whose difference is x >= 0."""
+    t = term(P, x)
+    return max(acc, t) if P.metric == CHEBYCHEV else acc + t
+
+
+@njit(cache=True)
+def value(P, diff):
+    """The metric value of a difference vector diff[:P.d], axes added first to last."""
+    acc = 0.0
+    for k in range(P.d):
+        acc = add_axis(P, acc, abs(diff[k]))
+    return acc
+
+
+@njit(cache=True)
+def values(P, diffs):
+    """``value`` of each row of diffs (m, P.d)."""
+    out = np.empty(diffs.shape[0])
+    for i in range(diffs.shape[0]):
+        out[i] = value(P, diffs[i])
+    return out
+
+
+@njit(cache=True)
+def distance(P, v):
+    """The distance of a metric value v (a float or an array)."""
+    if P.metric == EUCLIDEAN:
+        return np.sqrt(v)
+    if P.metric == MINKOWSKI:
+        return v ** (1.0 / P.p)
+    return v
+
+
+@njit(cache=True)
+def from_chebychev(P, t):
+    """A lower bound, in metric-value form, for points at Chebychev distance >= t."""
+    return term(P, max(t, 0.0))
+
+
+@njit(cache=True)
+def axis_gap(q, lo, size):
+    """The distance from coordinate q to the interval [lo, lo + size]."""
+    return max(max(lo - q, q - (lo + size)), 0.0)
+
+
+@njit(cache=True)
+def box_axis(P, acc, q, x, k, size):
+    """The value acc of the box's axes after k with axis k added: the box of cell x
+    (ints, in units of size) from query q."""
+    return add_axis(P, acc, axis_gap(q[k], x[k] * size, size))
+
+
+@njit(cache=True)
+def box_value(P, q, x, size):
+    """The metric value from q to the box of cell x (ints, in units of size), last axis
+    first."""
+    acc = 0.0
+    for k in range(P.d - 1, -1, -1):
+        acc = box_axis(P, acc, q, x, k, size)
+    return acc
+
+
+_Spec = namedtuple("_Spec", "metric p d")
+
+
+class Metric:
+    """A metric's values of difference vectors and distances of values, on arrays."""
+
+    def __init__(self, code: int, exponent: float):
+        self.code, self.p = code, float(exponent)  # code: the Metric setting
+
+    def value(self, diff: np.ndarray) -> np.ndarray:
+        diff = np.asarray(diff, dtype=np.float64)
+        flat = np.ascontiguousarray(diff.reshape(-1, diff.shape[-1]))
+        return values(_Spec(self.code, self.p, flat.shape[1]), flat).reshape(diff.shape[:-1])
+
+    def distance(self, value):
+        value = value if isinstance(value, np.ndarray) else float(value)
+        return distance(_Spec(self.code, self.p, 0), value)
