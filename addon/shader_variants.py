@@ -34,7 +34,7 @@ UNIFORM_DIMENSIONS = (2, 3, 4)
 def rings_unneeded(dimensions: int, metric: str, n: int) -> bool:
     """Whether, on the uniform grid, F_n never exceeds the distance from the query to the
     cells outside the radius-2 neighborhood (the ring-2 corners and everything at
-    Chebyshev offset >= 3), so that the exactness rings can find nothing.
+    Chebychev offset >= 3), so that the exactness rings can find nothing.
 
     Why, for a query q in [0, 1)^d, its margins along the axes m_a = min(q_a, 1 - q_a)
     sorted m_1 <= m_2 <= ...: every point lies in its cell (Randomness is clamped to 0..1),
@@ -43,7 +43,7 @@ def rings_unneeded(dimensions: int, metric: str, n: int) -> bool:
     the edge neighbor between those. The edge neighbor's far corner is the largest, per
     axis 1 + m_1, 1 + m_2, then 1 - m_a. Per axis that is no larger than the gap to a
     ring-2 corner (1 + m_a or 2 - m_a), and a cell at offset +-3 along an axis is at least
-    2 + m_1 away along it. Chebyshev: 1 + m_2 <= 1.5 < 2. Euclidean: (1 + m_2)^2 +
+    2 + m_1 away along it. Chebychev: 1 + m_2 <= 1.5 < 2. Euclidean: (1 + m_2)^2 +
     sum over a >= 3 of (1 - m_a)^2 <= (1 + m_2)^2 + 2 (1 - m_2)^2 <= 3 for d <= 4 (m_2 <=
     1/2), so the edge neighbor's far corner is within (2 + m_1)^2. Manhattan needs the
     rings (3D F1: the own point up to 3 away, a ring-3 cell from 2), and so may Minkowski;

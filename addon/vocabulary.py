@@ -111,7 +111,7 @@ def _spelling(name) -> str:
 
 
 # Spellings accepted besides the identifiers: the difference feature and the other common
-# transliteration of Chebyshev.
+# transliteration of Blender's Chebychev (CHEBYSHEV, accepted as input only).
 CHOICE_ALIASES = {"F2F1": "F2_F1", "F2_MINUS_F1": "F2_F1", "CHEBYSHEV": "CHEBYCHEV"}
 
 DIMENSIONS = MenuSetting("dimensions", "Dimensions", "Dimensions", "DIMENSIONS", (

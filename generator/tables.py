@@ -122,8 +122,8 @@ def canonical_to_real(offset, region: int, d: int) -> tuple[int, ...]:
     return tuple(real)
 
 
-def box_chebyshev(u: np.ndarray, offset) -> float:
-    """Chebyshev distance from local point u to the box of the neighbor cell at offset."""
+def box_chebychev(u: np.ndarray, offset) -> float:
+    """Chebychev distance from local point u to the box of the neighbor cell at offset."""
     gaps = [0.0]
     for ui, oi in zip(u, offset):
         if oi > 0:
@@ -143,7 +143,7 @@ def _canonical_centre(d: int) -> np.ndarray:
 
 
 def _sort_key(centre, offset, is_secondary, neighbor_id):
-    return (round(box_chebyshev(centre, offset), 12), is_secondary, neighbor_id)
+    return (round(box_chebychev(centre, offset), 12), is_secondary, neighbor_id)
 
 
 def _worley_key(offset):

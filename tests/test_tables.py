@@ -52,8 +52,8 @@ def test_region_numbering_round_trips(d):
         assert np.array_equal(T.optimal_orders[r], mapped)
 
 
-def _box_chebyshev(u, offsets):
-    """(K, N): Chebyshev distance from points u (K, d) to the boxes of offsets (N, d)."""
+def _box_chebychev(u, offsets):
+    """(K, N): Chebychev distance from points u (K, d) to the boxes of offsets (N, d)."""
     o = offsets[None, :, :]
     uu = u[:, None, :]
     gap = np.where(o > 0, o - uu, np.where(o < 0, uu - o - 1, 0.0))
@@ -77,7 +77,7 @@ def test_optimal_orders_are_safe_to_stop_at_every_primary(d):
     for region in range(T.n_regions):
         u = _points_in_region(d, region, samples, rng)
         assert np.all(region_of(u) == region)
-        box = _box_chebyshev(u, T.neighbors[T.optimal_orders[region]])
+        box = _box_chebychev(u, T.neighbors[T.optimal_orders[region]])
         later_min = np.minimum.accumulate(box[:, ::-1], axis=1)[:, ::-1]
         for k, nid in enumerate(T.optimal_orders[region][:-1]):
             if T.is_primary(nid):
@@ -85,12 +85,12 @@ def test_optimal_orders_are_safe_to_stop_at_every_primary(d):
 
 
 @pytest.mark.parametrize("d", DIMENSIONS)
-def test_orders_are_sorted_by_chebyshev_distance_from_the_region_centre(d):
+def test_orders_are_sorted_by_chebychev_distance_from_the_region_centre(d):
     T = tables(d)
     for region in range(0, T.n_regions, max(1, T.n_regions // 16)):
         centre = T.region_centres[region][None]
         order = T.optimal_orders[region]
-        box = _box_chebyshev(centre, T.neighbors[order])[0]
+        box = _box_chebychev(centre, T.neighbors[order])[0]
         assert np.all(np.diff(box) >= -1e-12)
         ties = np.isclose(box[:-1], box[1:])
         primary = np.array([T.is_primary(n) for n in order])

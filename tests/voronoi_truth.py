@@ -13,7 +13,7 @@ What is modelled:
   the cell's float coordinates. The point of a cell is ``cell + Randomness * hash``, its
   Color another hash of the cell (``point_hash``, ``color_hash``).
 * The exact answer, by brute force over a window of cells that grows until it provably
-  holds the answer (every point lies inside its own cell, so a cell at Chebyshev ring
+  holds the answer (every point lies inside its own cell, so a cell at Chebychev ring
   k >= 1 of the query's cell is farther than k - 1 in every metric offered):
   F1, F2 (nearest and second nearest in the chosen metric), Distance to Edge (Euclidean
   distance to the nearest bisector of the query's nearest point with any other point),
