@@ -1,9 +1,10 @@
 """Integer hashes, each defined once as a few lines of C-like statements.
 
-The same statement text is executed here on NumPy arrays with exact 32-bit signed
-wraparound (the reference model) and emitted verbatim into the OSL (which has only
-32-bit signed ints). Each hash maps a key (cell ints, level, seed, salt) to integers in
-[0, 2^24), turned into floats in [0, 1) by an exact division by 2^24.
+The same statement text is translated into numba functions with exact 32-bit signed
+wraparound (``kernels``, for the reference model) and emitted verbatim into the OSL
+(which has only 32-bit signed ints). Each hash maps a key (cell ints, level, seed,
+salt) to integers in [0, 2^24), turned into floats in [0, 1) by an exact division by
+2^24.
 
 Keys. ``S = seed * 805306457 + level * 12582917 + salt * 402653189`` (wrapping) folds the
 parts that are not cell coordinates; ``salt`` separates the uses of one cell:
@@ -41,9 +42,6 @@ does, not as the three above (which only give ints the callers centre):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
-
-import numpy as np
 
 SALT_POINT, SALT_SPLIT, SALT_COLOR, SALT_RANDOM = 0, 1, 2, 3
 UNIT = 1.0 / 16777216.0  # 2^-24: unit(h) = h * UNIT is exact in float32 and float64
@@ -91,7 +89,7 @@ class HashDef:
     name: str
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
-    body: str  # C-like statements, one per line, valid in OSL and in Python over I32
+    body: str  # C-like statements, one per line, valid in OSL (kernels translates them)
 
     def statements(self):
         for line in self.body.strip().splitlines():
@@ -216,130 +214,3 @@ BLENDER5_HASHES = {2: BLENDER5_2D, 3: BLENDER5_3D, 4: BLENDER5_4D}
 BLENDER_OFFSET_MASK = (1 << 20) - 1
 SEED_OFFSET_MUL = (73856093, 19349663, 83492791, 50331653)
 LEVEL_OFFSET_MUL = (334214459, 217645199, 479001599, 694847533)
-
-
-def blender_offset(seed, level, axis: int) -> np.ndarray:
-    """The key offset of axis ``axis`` under a Blender hash (see above)."""
-    with np.errstate(over="ignore"):
-        return ((I32.of(seed) * SEED_OFFSET_MUL[axis] + I32.of(level) * LEVEL_OFFSET_MUL[axis])
-                & BLENDER_OFFSET_MASK).v.astype(np.int64)
-
-
-def blender5_fractions(key) -> list[np.ndarray]:
-    """Blender 5's hash_intN_to_vectorN of int keys (list of d arrays, d = 2..4): float32
-    fractions as float64."""
-    h = run(BLENDER5_HASHES[len(key)], *key)
-    return [x.astype(np.float32).astype(np.float64) * BLENDER_SCALE for x in h]
-
-
-def n_outputs(hash_name: str, d: int) -> int:
-    return len(HASHES[(hash_name, d)].outputs)
-
-
-# ---------------------------------------------------------------------------------------
-# Python evaluation with exact 32-bit signed semantics
-
-
-class I32:
-    """A NumPy int32 array that behaves like OSL's 32-bit signed int (NumPy's int32
-    arithmetic wraps around like the hardware)."""
-
-    __slots__ = ("v",)
-
-    def __init__(self, v):
-        self.v = v
-
-    @classmethod
-    def of(cls, x) -> "I32":
-        """Wrap any integers (Python or NumPy, any width) to 32 bits."""
-        return cls(np.asarray(x, dtype=np.int64).astype(np.int32))
-
-    @staticmethod
-    def _val(x):
-        return x.v if isinstance(x, I32) else np.int32(x)
-
-    def __add__(self, o): return I32(self.v + self._val(o))
-    __radd__ = __add__
-    def __sub__(self, o): return I32(self.v - self._val(o))
-    def __rsub__(self, o): return I32(self._val(o) - self.v)
-    def __mul__(self, o): return I32(self.v * self._val(o))
-    __rmul__ = __mul__
-    def __xor__(self, o): return I32(self.v ^ self._val(o))
-    __rxor__ = __xor__
-    def __and__(self, o): return I32(self.v & self._val(o))
-    __rand__ = __and__
-    def __or__(self, o): return I32(self.v | self._val(o))
-    __ror__ = __or__
-    def __rshift__(self, k): return I32(self.v >> self._val(k))
-    def __lshift__(self, k): return I32(self.v << self._val(k))
-    def __le__(self, o): return I32((self.v <= self._val(o)).astype(np.int32))
-
-    def __truediv__(self, o):  # C division: truncates toward zero
-        a, b = self.v, self._val(o)
-        q = np.abs(a) // np.abs(b)
-        return I32(np.where((a < 0) != (b < 0), -q, q).astype(np.int32))
-
-    def __mod__(self, o):  # C remainder: sign of the dividend
-        return I32(self.v - (self / o).v * self._val(o))
-
-
-def _lsr(a: I32, k: int) -> I32:
-    return (a >> k) & ((1 << (32 - k)) - 1)
-
-
-_PERMUTATION_ARRAY = np.array(PERMUTATION_TABLE, dtype=np.int32)
-
-
-def _perm(i: I32) -> I32:
-    return I32(_PERMUTATION_ARRAY[i.v])
-
-
-@lru_cache(maxsize=None)
-def _compiled(hdef: HashDef):
-    return compile("\n".join(hdef.statements()), hdef.name, "exec")
-
-
-def run(hdef: HashDef, *args) -> list[np.ndarray]:
-    """Evaluate a hash on int arrays; returns its outputs as int64 arrays."""
-    env = {"lsr": _lsr, "perm": _perm}
-    for name, a in zip(hdef.inputs, args):
-        env[name] = I32.of(a)
-    with np.errstate(over="ignore"):
-        exec(_compiled(hdef), {"__builtins__": {}}, env)  # noqa: S102 - our own constant text
-    return [env[o].v.astype(np.int64) for o in hdef.outputs]
-
-
-def key_extra(seed, level, salt) -> np.ndarray:
-    with np.errstate(over="ignore"):
-        return (I32.of(seed) * SEED_MUL + I32.of(level) * LEVEL_MUL
-                + I32.of(salt) * SALT_MUL).v.astype(np.int64)
-
-
-def cell_hash(hash_name: str, cells, level, seed, salt) -> list[np.ndarray]:
-    """Hash of cells (list of d int arrays) at a level: list of ints in [0, 2^24)."""
-    d = len(cells)
-    extra = key_extra(seed, level, salt)
-    hdef = HASHES[(hash_name, d)]
-    if hash_name == "PCG" and d == 4:
-        args = [cells[0], cells[1], cells[2], (I32.of(cells[3]) ^ I32.of(extra)).v]
-    else:
-        args = list(cells) + [extra]
-    return run(hdef, *args)
-
-
-def cell_units(hash_name: str, cells, level, seed, salt) -> list[np.ndarray]:
-    """What a hash gives cells (list of d int arrays) at a level for a salt, as floats in
-    [0, 1]: our hashes' ints times 2^-24; under a Blender hash the point's fractions
-    (SALT_POINT) and the Color (SALT_COLOR) of Blender's hash of the cells' keys, PCG's
-    for the others (the compiled kernels.cell_fractions, which the reference uses)."""
-    if not hash_name.startswith("BLENDER"):
-        return [h.astype(np.float64) * UNIT for h in cell_hash(hash_name, cells, level, seed, salt)]
-    from addon import vocabulary as vocab
-    from . import kernels
-    d = len(cells)
-    P = kernels.Params(d, 1, 0, 2.0, vocab.HASH.code(hash_name), 0, 0.0, (0.0, 0.0, 0.0), 0.0,
-                       1.0, 1.0, int(seed), 0)
-    stacked = np.ascontiguousarray(np.stack([np.asarray(c, dtype=np.int64) for c in cells], 1))
-    levels = np.broadcast_to(np.asarray(level, dtype=np.int64), (len(stacked),)).copy()
-    out = kernels.fractions_of_cells(P, stacked, levels, salt)
-    return [out[:, k] for k in range(4 if salt == SALT_POINT and d == 4 else 3)]

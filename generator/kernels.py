@@ -110,7 +110,7 @@ def _dispatch(offered: dict) -> str:
     """cell_hash(hash code, x, d, level, seed, salt) -> 4 ints, padded with 0.
 
     A hash with d + 1 inputs takes (cells, extra); one with d inputs folds extra into the
-    last coordinate by xor (PCG4D in 4D), as hashes.cell_hash does."""
+    last coordinate by xor (PCG4D in 4D), as the hashes docstring says."""
     lines = ["@njit(cache=True)",
              "def cell_hash(code, x, d, level, seed, salt):",
              "    extra = key_extra(seed, level, salt)"]
@@ -313,7 +313,7 @@ def _blender5_unit(h):
 @njit(cache=True)
 def blender_key(x, k, level, seed):
     """Axis k of the key of cell x under a Blender hash: the cell translated by the seed's
-    and level's offset (hashes.blender_offset; 0 for seed 0 at level 0)."""
+    and level's offset (hashes.SEED_OFFSET_MUL, LEVEL_OFFSET_MUL; 0 for seed 0 at level 0)."""
     offset = (wrap32(seed * SEED_OFFSET_MUL[k]) + wrap32(level * LEVEL_OFFSET_MUL[k])) \
         & BLENDER_OFFSET_MASK
     return wrap32(x[k] + offset)
@@ -524,8 +524,7 @@ def fractions_of_cells(P, cells, level, salt):
 
 @njit(cache=True)
 def hash_cells(code, cells, level, seed, salt):
-    """cell_hash over cells (m, d) at levels (m,): (m, 4) ints (tests compare it with
-    hashes.cell_hash, the Python execution of the same statement text)."""
+    """cell_hash over cells (m, d) at levels (m,): (m, 4) ints, padded with 0."""
     out = np.zeros((cells.shape[0], 4), np.int64)
     x = np.zeros(MAX_D, np.int64)
     for i in range(cells.shape[0]):

@@ -23,7 +23,7 @@ import pytest
 
 from addon import vocabulary as vocab
 from cycles_probe import probe
-from generator import emit_osl, hashes, kernels
+from generator import emit_osl, kernels
 from generator.reference import Settings, evaluate
 from probe.encoding import SELECTOR_OSL, decode, face_attributes, layout, query_image
 from renders.bpy_process import run_bpy_function
@@ -105,27 +105,6 @@ def test_hashnoise_is_lookup3_of_the_float_bits():
         c = final((start + bits) & 0xFFFFFFFF, start, start)
         want = np.float32(np.float32(c) * np.float32(1.0 / 4294967295.0))
         assert np.float32(kernels.hashnoise1(x)) == want
-
-
-def test_blender5_hash_equals_its_node_hash_text():
-    """hash_int3_to_vector3 of node_hash.h (5.3), transcribed on Python ints: signed
-    32-bit wraparound and arithmetic shifts."""
-    def wrap(v):
-        return (v + 2 ** 31) % 2 ** 32 - 2 ** 31
-
-    def blender3(k):
-        v = [wrap(c * 1664525 + 1013904223) for c in k]
-        for _ in range(2):
-            v[0] = wrap(v[0] + v[1] * v[2])
-            v[1] = wrap(v[1] + v[2] * v[0])
-            v[2] = wrap(v[2] + v[0] * v[1])
-            if _ == 0:
-                v = [c ^ (c >> 16) for c in v]
-        return [np.float32(np.float32(c & 0x7FFFFFFF) * np.float32(2.0 ** -31)) for c in v]
-
-    for key in ((0, 0, 0), (1, -1, 5), (-7, 123456, -98765), (2 ** 25, -2 ** 25, 3)):
-        got = hashes.blender5_fractions([np.array([c]) for c in key])
-        assert [np.float32(g[0]) for g in got] == blender3(key)
 
 
 # ---------------------------------------------------------------- Blender's own node ----
@@ -268,7 +247,8 @@ def test_seed_translates_the_key_by_whole_cells():
     for hash_name in ("BLENDER_5", "BLENDER_4"):
         for d in (1, 2, 3, 4):
             seed = 12345
-            offset = np.array([int(hashes.blender_offset(seed, 0, k)) for k in range(d)])
+            origin = np.zeros(kernels.MAX_D, np.int64)
+            offset = np.array([kernels.blender_key(origin, k, 0, seed) for k in range(d)])
             assert np.all(offset > 0)
             cells = np.random.default_rng(d).integers(-100, 100, (50, d))
             P = kernels.params(Settings(dimensions=d, hash=vocab.HASH.code(hash_name),

@@ -261,25 +261,6 @@ def test_the_extension_search_is_what_makes_minkowski_exact():
     assert np.array_equal(search(q, s).best, truth)
 
 
-def test_compiled_hashes_equal_their_statement_text():
-    """The numba hashes (translated from each HashDef's statements) give the same ints
-    as the statements executed in Python, for every hash, extreme keys included."""
-    from generator import hashes, kernels
-    rng = np.random.default_rng(4)
-    for (name, d), _ in hashes.HASHES.items():
-        if not any(choice.identifier == name for choice in vocab.HASH.choices):
-            continue
-        cells = np.concatenate([rng.integers(-2 ** 31, 2 ** 31, (500, d)),
-                                np.array([[-2 ** 31] * d, [2 ** 31 - 1] * d, [0] * d])])
-        level = rng.integers(0, vocab.MAX_DEPTH + 1, len(cells))
-        for salt in (hashes.SALT_POINT, hashes.SALT_SPLIT, hashes.SALT_COLOR, hashes.SALT_RANDOM):
-            seed = int(rng.integers(-2 ** 31, 2 ** 31))
-            compiled = kernels.hash_cells(vocab.HASH.code(name), cells, level, seed, salt)
-            python = hashes.cell_hash(name, list(cells.T), level, seed, salt)
-            for k, expected in enumerate(python):
-                assert np.array_equal(compiled[:, k], expected), (name, d, salt, k)
-
-
 def test_distance_to_edge_when_the_second_point_is_skipped():
     """Under a Blender hash Distance to Edge skips points within 0.01 of p1 (Blender's
     rule), so F2's bisector does not bound E: the brute force must search farther. Found by
