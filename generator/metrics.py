@@ -10,9 +10,10 @@ for Euclidean, the sum of |x|^p for Minkowski, the distance itself for the other
 - ``box_axis`` / ``box_value``: the value from a query to a cell's box, the pruning bound,
   axes added from the last to the first, so that a partial value over the last axes never
   exceeds the whole (the ring and oracle searches prune on it);
-- ``from_chebychev``: the value below which no point at a Chebychev distance is;
+- ``from_chebychev``: a lower bound on the value of points at a Chebychev distance;
 - ``exponent``: the metric's p.
-Adding a metric takes a choice in vocabulary.DISTANCE and its branches here.
+Adding a metric takes a choice in vocabulary.DISTANCE and its branches here (in Python;
+the shader's are emit_osl's).
 
 The compiled functions take P, any tuple with the fields metric (the code), p (the
 Minkowski exponent) and d (the dimensions): kernels.Params, or ``Metric``'s.
