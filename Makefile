@@ -3,7 +3,7 @@ PY   := .venv/bin/python
 PY45 := .venv-bpy45/bin/python
 ARGS ?=
 
-.PHONY: venv generate check package test test-eevee test-exhaustive render update-references bench farm clean
+.PHONY: venv generate check package test test-eevee test-exhaustive render update-references bench bench-count farm clean
 
 venv:
 	@bash scripts/setup_env.sh
@@ -62,6 +62,12 @@ update-references: venv
 
 bench: venv
 	$(PY) renders/benchmark.py $(if $(QUICK),--quick,) $(ARGS)
+
+# Instructions, branches and simulated mispredictions per query inside OSL's execute,
+# net of the empty shader, ours and Blender's Voronoi (callgrind, one render thread):
+# counts, not times, so a 1 % change shows on this shared machine (renders/bench/count.py).
+bench-count: venv
+	$(PY) -m renders.bench.count $(if $(QUICK),--quick,) $(ARGS)
 
 # make farm SCENE=flake FRAMES=1-48 ARGS="--partition long --time 00:20:00" (docs/farm.md)
 farm: venv

@@ -92,3 +92,22 @@ install_mesa() {
     echo "note: apt-get could not install Mesa's EGL: make test-eevee will fail saying so"
 }
 install_mesa
+
+# --- Valgrind for make bench-count (renders/bench/count.py, tests/test_bench_count.py) ---
+# Its callgrind counts instructions and simulated branch mispredictions inside OSL.
+# Debian's package, installed only as root and only when missing; otherwise the test
+# fails saying why.
+install_valgrind() {
+  command -v valgrind >/dev/null 2>&1 && command -v callgrind_control >/dev/null 2>&1 && return
+  if [ "$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1; then
+    echo "note: valgrind is missing and cannot be installed here (needs root and" \
+         "apt-get): make bench-count and tests/test_bench_count.py will fail saying so"
+    return
+  fi
+  echo "installing valgrind with apt-get (make bench-count)"
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q valgrind >/dev/null 2>&1 ||
+    { apt-get update -q >/dev/null &&
+      DEBIAN_FRONTEND=noninteractive apt-get install -y -q valgrind >/dev/null; } ||
+    echo "note: apt-get could not install valgrind: make bench-count will fail saying so"
+}
+install_valgrind

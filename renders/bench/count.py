@@ -1,0 +1,226 @@
+"""`make bench-count` (issue 23): what a query costs, counted instead of timed.
+
+    .venv/bin/python -m renders.bench.count [--quick] [--only TEXT] [--json] [--save FILE]
+
+Times on a shared machine move by 2-4x between runs; instruction and branch counts do
+not. Callgrind (valgrind) runs one bpy process with Cycles on the CPU, OSL and one
+render thread, and counts only inside OSL's ShadingContext::execute (where every shaded
+sample runs its material): instructions (Ir), conditional and indirect branches (Bc,
+Bi) and the mispredictions of its simulated branch predictor (Bcm, Bim). Each
+configuration of the speed table (renders/bench/configs.py, the benchmark's graph and
+scene) renders three times with persistent data: the first (compile + JIT) uninstrumented,
+the third counted, the second checked against it (renders/bench/count_worker.py). Per query:
+
+    (count of a configuration - count of the empty shader) / (pixels x samples x nodes)
+
+and ours ÷ Blender's Voronoi (OSL) per case. Deterministic: the same build counts the
+same again (tests/test_bench_count.py), so a 1 % change is a change.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shlex
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from renders.bench import configs as C
+from renders.bench.report import _fmt, markdown_table
+from renders.benchmark import WORKER_CODE, commit, machine, select
+from renders.bpy_process import run_bpy
+
+EVENTS = ("Ir", "Bc", "Bcm", "Bi", "Bim")
+EVENT_NAMES = {"Ir": "instructions", "Bc": "conditional branches",
+               "Bcm": "conditional mispredicted", "Bi": "indirect branches",
+               "Bim": "indirect mispredicted"}
+# (dimensions, feature) of the speed table's cases, Euclidean, uniform grid, optimal
+# order, PCG (configs.cellular's defaults) against Blender's Voronoi under OSL.
+CASES = ((2, 0), (2, 1), (3, 0), (3, 1), (4, 0), (4, 1))
+QUICK_CASES = ((2, 0), (3, 0))
+# Shading is cheap next to bpy's start and each JIT under callgrind (minutes in all):
+# 64² pixels x 1 sample x 1 node = 4,096 queries per configuration, over about 30 cells.
+WORKLOADS = {"full": dict(resolution=64, samples=1, nodes=1),
+             "quick": dict(resolution=8, samples=1, nodes=1)}
+COUNTED = "*ShadingContext::execute(*"  # callgrind --toggle-collect
+DUMP_AT = "getloadavg"  # the worker calls os.getloadavg() after each render
+# Of count_worker.COUNTED_RENDERS: the one the table reads, and the one checked against it
+# (the second render of a material, the first counted, runs 78 instructions more in all).
+MEASURED, REPEAT = "third", "second"
+MISSING = ("valgrind is not installed: make bench-count and tests/test_bench_count.py "
+           "count with its callgrind. scripts/setup_env.sh installs it (as root, with "
+           "apt-get); or: apt-get install valgrind")
+
+
+class ValgrindMissing(RuntimeError):
+    pass
+
+
+def valgrind(tool: str = "valgrind") -> str:
+    path = shutil.which(tool)
+    if path is None:
+        raise ValgrindMissing(MISSING + ("" if tool == "valgrind" else f" (no {tool} on PATH)"))
+    return path
+
+
+def callgrind_args(out_file: Path) -> list[str]:
+    return [valgrind(), "--tool=callgrind", "--branch-sim=yes", "--instr-atstart=no",
+            "--collect-atstart=no",
+            f"--toggle-collect={COUNTED}", f"--dump-before={DUMP_AT}",
+            f"--callgrind-out-file={out_file}"]
+
+
+def case_configs(cases, nodes: int, only: list[str] = ()) -> list[dict]:
+    """The speed table's configurations of `cases` (ours and Blender's Voronoi under
+    OSL), selected like make bench's --only, after the empty shader they are netted of."""
+    wanted = {C.empty_name("osl", nodes)}
+    for d, f in cases:
+        wanted |= {C.cellular_name(d, f), C.blender_name(d, f)}
+    every = C.noise_configs(nodes, nodes)
+    return [c for c in select(every, list(only)) if c["name"] in wanted]
+
+
+def read_dump(path: Path) -> dict[str, int]:
+    """The totals of one callgrind dump, by event."""
+    text = path.read_text()
+    events = re.search(r"^events: (.*)$", text, re.M).group(1).split()
+    totals = re.search(r"^(?:summary|totals): (.*)$", text, re.M).group(1).split()
+    counts = dict.fromkeys(EVENTS, 0)
+    counts.update(zip(events, map(int, totals)))
+    return counts
+
+
+def count(configs: list[dict], resolution: int, samples: int) -> tuple[dict, str]:
+    """Render `configs` in one bpy process under callgrind; per configuration name and
+    render ('second', 'third': count_worker.COUNTED_RENDERS), its counts; and Blender's
+    version. Raises ValgrindMissing without valgrind."""
+    with tempfile.TemporaryDirectory(prefix="cellular-count-") as tmp:
+        out_file = Path(tmp) / "callgrind.out"
+        wrapper = Path(tmp) / "python-under-callgrind"
+        wrapper.write_text("#!/bin/sh\nexec " + shlex.join(callgrind_args(out_file) + [sys.executable])
+                           + ' "$@"\n')
+        wrapper.chmod(0o755)
+        spec_file = Path(tmp) / "spec.json"
+        spec_file.write_text(json.dumps(dict(resolution=resolution, samples=samples,
+                                             configs=configs,
+                                             callgrind_control=valgrind("callgrind_control"))))
+        result = run_bpy(WORKER_CODE.format(module="count_worker"), python=str(wrapper),
+                        timeout=7200, capture_stderr=False,
+                        env={"CELLULAR_BENCH_SPEC": str(spec_file)})[-1]
+        dumps = result["dumps"]
+        files = sorted(Path(tmp).glob("callgrind.out.*"), key=lambda p: int(p.suffix[1:]))
+        if len(files) != len(dumps):
+            raise RuntimeError(f"{len(dumps)} renders but {len(files)} callgrind dumps")
+        out: dict = {}
+        for (name, render), path in zip(dumps, files):
+            out.setdefault(name, {})[render] = read_dump(path)
+        return out, result["blender"]
+
+
+def rows(configs: list[dict], counts: dict, queries_per_node: int) -> list[dict]:
+    """Per configuration, its MEASURED render's counts per query net of the
+    empty shader's (the empty shader's own row: gross, what the graph around the noise
+    costs); ratios to Blender's Voronoi of the same case."""
+    empty = counts[C.empty_name("osl", configs[0]["nodes"])][MEASURED]
+    out = []
+    for cfg in configs:
+        measured = counts[cfg["name"]][MEASURED]
+        base = dict.fromkeys(EVENTS, 0) if cfg["kind"] == "empty" else empty
+        queries = queries_per_node * cfg["nodes"]
+        out.append(dict(name=cfg["name"], kind=cfg["kind"], dims=cfg["dims"],
+                        feature=cfg["feature"], nodes=cfg["nodes"], renders=counts[cfg["name"]],
+                        per_query={e: (measured[e] - base[e]) / queries for e in EVENTS}))
+    blender = {(r["dims"], r["feature"]): r for r in out if r["kind"] == "blender"}
+    for row in out:
+        peer = blender.get((row["dims"], row["feature"])) if row["kind"] == "cellular" else None
+        row["vs_blender"] = None if peer is None else {
+            e: row["per_query"][e] / peer["per_query"][e] if peer["per_query"][e] > 0 else None
+            for e in EVENTS}
+    return out
+
+
+def repeat_spread(table_rows: list[dict], event: str = "Ir") -> float:
+    """Largest relative difference of `event` between a configuration's two counted
+    renders: how far the same count moves when it is taken again."""
+    return max(abs(r["renders"][REPEAT][event] - r["renders"][MEASURED][event])
+               / r["renders"][MEASURED][event] for r in table_rows)
+
+
+def counts_table(table_rows: list[dict]) -> str:
+    header = ["Configuration"] + [f"{e} ({EVENT_NAMES[e]})" for e in EVENTS]
+    body = [[r["name"] + (" (gross)" if r["kind"] == "empty" else "")]
+            + [_fmt(r["per_query"][e], 1) for e in EVENTS] for r in table_rows]
+    return markdown_table(header, body)
+
+
+def ratio_table(table_rows: list[dict]) -> str:
+    header = ["Ours ÷ Blender's Voronoi (OSL)"] + list(EVENTS)
+    body = [[f"{r['dims']}D {C.FEATURES[r['feature']]}"]
+            + [_fmt(r["vs_blender"][e]) for e in EVENTS]
+            for r in table_rows if r.get("vs_blender")]
+    return markdown_table(header, body)
+
+
+def describe(spec: dict, payload: dict) -> str:
+    return (f"Blender {payload['blender']} (bpy), Cycles CPU, OSL, one render thread, under "
+            f"callgrind (valgrind, --branch-sim=yes), counting only inside OSL's "
+            f"ShadingContext::execute; commit {payload['commit']}; {machine()}. Workload: "
+            f"{spec['resolution']}×{spec['resolution']} orthographic plane, "
+            f"{spec['samples']} spp, {spec['nodes']} noise node(s) (the benchmark's graph), "
+            f"persistent data, the third render counted (the first compiles). Per query: "
+            f"(count − the empty shader's) / (pixels × samples × nodes); ours with the "
+            f"optimal order, uniform grid, PCG; Blender's Voronoi Texture in OSL. The second "
+            f"render of each counts within {100 * payload['repeat_spread']:.4f} % of the "
+            f"third's instructions. Wall time {payload['wall_s']:.0f} s.")
+
+
+def measure(spec: dict, cases, only: list[str]) -> dict:
+    configs = case_configs(cases, spec["nodes"], only)
+    start = time.perf_counter()
+    counts, blender = count(configs, spec["resolution"], spec["samples"])
+    table_rows = rows(configs, counts, spec["resolution"] ** 2 * spec["samples"])
+    return dict(workload=spec, rows=table_rows, commit=commit(), blender=blender,
+                repeat_spread=repeat_spread(table_rows),
+                wall_s=time.perf_counter() - start)
+
+
+def markdown(payload: dict) -> str:
+    return "\n\n".join([describe(payload["workload"], payload),
+                        "Per query, net of the empty shader:\n\n" + counts_table(payload["rows"]),
+                        ratio_table(payload["rows"])])
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help=f"cases {QUICK_CASES} at "
+                    f"{WORKLOADS['quick']['resolution']}² pixels")
+    ap.add_argument("--only", action="append", default=[], metavar="TEXT",
+                    help="keep configurations whose name contains TEXT (repeatable), "
+                    "with their Blender counterpart and the empty shader")
+    for key in ("resolution", "samples", "nodes"):
+        ap.add_argument("--" + key, type=int)
+    ap.add_argument("--json", action="store_true", help="print JSON instead of markdown")
+    ap.add_argument("--save", type=Path, metavar="FILE", help="also write the JSON to FILE")
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    spec = dict(WORKLOADS["quick" if args.quick else "full"])
+    spec.update({k: getattr(args, k) for k in spec if getattr(args, k) is not None})
+    try:
+        payload = measure(spec, QUICK_CASES if args.quick else CASES, args.only)
+    except ValgrindMissing as err:
+        print("error: " + str(err), file=sys.stderr)
+        return 2
+    if args.save:
+        args.save.write_text(json.dumps(payload, indent=1))
+    print(json.dumps(payload, indent=1) if args.json else markdown(payload))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
