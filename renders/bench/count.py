@@ -30,7 +30,7 @@ from pathlib import Path
 
 from renders.bench import configs as C
 from renders.bench.report import _fmt, markdown_table
-from renders.benchmark import WORKER_CODE, commit, machine, select
+from renders.benchmark import WORKER_CODE, WORKLOADS as BENCH_WORKLOADS, commit, machine, select
 from renders.bpy_process import run_bpy
 
 EVENTS = ("Ir", "Bc", "Bcm", "Bi", "Bim")
@@ -41,10 +41,14 @@ EVENT_NAMES = {"Ir": "instructions", "Bc": "conditional branches",
 # order, PCG (configs.cellular's defaults) against Blender's Voronoi under OSL.
 CASES = ((2, 0), (2, 1), (3, 0), (3, 1), (4, 0), (4, 1))
 QUICK_CASES = ((2, 0), (3, 0))
-# Shading is cheap next to bpy's start and each JIT under callgrind (minutes in all):
-# 64² pixels x 1 sample x 1 node = 4,096 queries per configuration, over about 30 cells.
-WORKLOADS = {"full": dict(resolution=64, samples=1, nodes=1),
-             "quick": dict(resolution=8, samples=1, nodes=1)}
+# The speed table's graph (make bench's node counts: 4, and 1 in 4D). Shading is cheap
+# next to bpy's start and each JIT, even under callgrind: 64² pixels x 1 sample.
+WORKLOADS = {"full": dict(resolution=64, samples=1, nodes=BENCH_WORKLOADS["full"]["nodes"],
+                          nodes_4d=BENCH_WORKLOADS["full"]["nodes_4d"]),
+             "quick": dict(resolution=8, samples=1, nodes=1, nodes_4d=1)}
+# A ratio to Blender's count is shown only where Blender's is at least this per query
+# (its indirect branches: none; its mispredicted ones: 0.0002).
+MIN_DENOMINATOR = 0.05
 COUNTED = "*ShadingContext::execute(*"  # callgrind --toggle-collect
 DUMP_AT = "getloadavg"  # the worker calls os.getloadavg() after each render
 # Of count_worker.COUNTED_RENDERS: the one the table reads, and the one checked against it
@@ -73,13 +77,13 @@ def callgrind_args(out_file: Path) -> list[str]:
             f"--callgrind-out-file={out_file}"]
 
 
-def case_configs(cases, nodes: int, only: list[str] = ()) -> list[dict]:
+def case_configs(cases, nodes: int, nodes_4d: int, only: list[str] = ()) -> list[dict]:
     """The speed table's configurations of `cases` (ours and Blender's Voronoi under
     OSL), selected like make bench's --only, after the empty shader they are netted of."""
-    wanted = {C.empty_name("osl", nodes)}
+    wanted = {C.empty_name("osl", nodes_4d if d == 4 else nodes) for d, _ in cases}
     for d, f in cases:
         wanted |= {C.cellular_name(d, f), C.blender_name(d, f)}
-    every = C.noise_configs(nodes, nodes)
+    every = C.noise_configs(nodes, nodes_4d)
     return [c for c in select(every, list(only)) if c["name"] in wanted]
 
 
@@ -124,11 +128,11 @@ def rows(configs: list[dict], counts: dict, queries_per_node: int) -> list[dict]
     """Per configuration, its MEASURED render's counts per query net of the
     empty shader's (the empty shader's own row: gross, what the graph around the noise
     costs); ratios to Blender's Voronoi of the same case."""
-    empty = counts[C.empty_name("osl", configs[0]["nodes"])][MEASURED]
     out = []
     for cfg in configs:
         measured = counts[cfg["name"]][MEASURED]
-        base = dict.fromkeys(EVENTS, 0) if cfg["kind"] == "empty" else empty
+        base = (dict.fromkeys(EVENTS, 0) if cfg["kind"] == "empty"
+                else counts[C.empty_name("osl", cfg["nodes"])][MEASURED])
         queries = queries_per_node * cfg["nodes"]
         out.append(dict(name=cfg["name"], kind=cfg["kind"], dims=cfg["dims"],
                         feature=cfg["feature"], nodes=cfg["nodes"], renders=counts[cfg["name"]],
@@ -137,7 +141,8 @@ def rows(configs: list[dict], counts: dict, queries_per_node: int) -> list[dict]
     for row in out:
         peer = blender.get((row["dims"], row["feature"])) if row["kind"] == "cellular" else None
         row["vs_blender"] = None if peer is None else {
-            e: row["per_query"][e] / peer["per_query"][e] if peer["per_query"][e] > 0 else None
+            e: row["per_query"][e] / peer["per_query"][e]
+            if peer["per_query"][e] >= MIN_DENOMINATOR else None
             for e in EVENTS}
     return out
 
@@ -149,10 +154,14 @@ def repeat_spread(table_rows: list[dict], event: str = "Ir") -> float:
                / r["renders"][MEASURED][event] for r in table_rows)
 
 
+def _per_query(value: float) -> str:
+    return f"{value:,.1f}" if round(value, 1) != 0 else "0.0"  # no "-0.0"
+
+
 def counts_table(table_rows: list[dict]) -> str:
     header = ["Configuration"] + [f"{e} ({EVENT_NAMES[e]})" for e in EVENTS]
     body = [[r["name"] + (" (gross)" if r["kind"] == "empty" else "")]
-            + [_fmt(r["per_query"][e], 1) for e in EVENTS] for r in table_rows]
+            + [_per_query(r["per_query"][e]) for e in EVENTS] for r in table_rows]
     return markdown_table(header, body)
 
 
@@ -169,7 +178,8 @@ def describe(spec: dict, payload: dict) -> str:
             f"callgrind (valgrind, --branch-sim=yes), counting only inside OSL's "
             f"ShadingContext::execute; commit {payload['commit']}; {machine()}. Workload: "
             f"{spec['resolution']}×{spec['resolution']} orthographic plane, "
-            f"{spec['samples']} spp, {spec['nodes']} noise node(s) (the benchmark's graph), "
+            f"{spec['samples']} spp, {spec['nodes']} noise node(s) summed ({spec['nodes_4d']} in "
+            f"4D; make bench's graph), "
             f"persistent data, the third render counted (the first compiles). Per query: "
             f"(count − the empty shader's) / (pixels × samples × nodes); ours with the "
             f"optimal order, uniform grid, PCG; Blender's Voronoi Texture in OSL. The second "
@@ -178,7 +188,7 @@ def describe(spec: dict, payload: dict) -> str:
 
 
 def measure(spec: dict, cases, only: list[str]) -> dict:
-    configs = case_configs(cases, spec["nodes"], only)
+    configs = case_configs(cases, spec["nodes"], spec["nodes_4d"], only)
     start = time.perf_counter()
     counts, blender = count(configs, spec["resolution"], spec["samples"])
     table_rows = rows(configs, counts, spec["resolution"] ** 2 * spec["samples"])
@@ -190,7 +200,8 @@ def measure(spec: dict, cases, only: list[str]) -> dict:
 def markdown(payload: dict) -> str:
     return "\n\n".join([describe(payload["workload"], payload),
                         "Per query, net of the empty shader:\n\n" + counts_table(payload["rows"]),
-                        ratio_table(payload["rows"])])
+                        ratio_table(payload["rows"]) + f"\n\n(No ratio where Blender's count "
+                        f"is below {MIN_DENOMINATOR} per query.)"])
 
 
 def parse_args(argv=None):
@@ -200,8 +211,8 @@ def parse_args(argv=None):
     ap.add_argument("--only", action="append", default=[], metavar="TEXT",
                     help="keep configurations whose name contains TEXT (repeatable), "
                     "with their Blender counterpart and the empty shader")
-    for key in ("resolution", "samples", "nodes"):
-        ap.add_argument("--" + key, type=int)
+    for key in ("resolution", "samples", "nodes", "nodes_4d"):
+        ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
     ap.add_argument("--json", action="store_true", help="print JSON instead of markdown")
     ap.add_argument("--save", type=Path, metavar="FILE", help="also write the JSON to FILE")
     return ap.parse_args(argv)
