@@ -1,0 +1,74 @@
+"""`make bench-count` (renders/bench/count.py): callgrind's counts inside OSL's execute.
+
+The slow test runs the command twice on one tiny case (2D F1, 16x16 pixels, one node:
+the empty shader, ours and Blender's Voronoi) and checks that what the table reads can mean
+something: counts positive, each noise well above the empty shader, ours not Blender's,
+and the same counts from a second process (the point of counting: a time here moves by
+2-4x between runs). Without valgrind it fails, saying how to install it.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from renders.bench import configs as C
+from renders.bench import count as K
+
+REPO = Path(__file__).resolve().parent.parent
+# 16x16 pixels, not 4x4: glibc's malloc inside execute takes paths of ~80 instructions
+# more or less from one render to the next (its heap's state), 0.7 % of a 4x4 render.
+TINY = ["--only", "2D F1", "--resolution", "16", "--samples", "1", "--nodes", "1"]
+OURS, BLENDER, EMPTY = C.cellular_name(2, 0), C.blender_name(2, 0), C.empty_name("osl", 1)
+# Counts of one build agree across processes within 0.5 % (seen: 0.09 % of instructions,
+# 0.22 % of conditional branches, from those malloc paths); a render's simulated
+# mispredictions (about 50 in the empty shader's) moved by up to 8 counts, so they are
+# allowed 16 more.
+RELATIVE, SLACK = 0.005, {"Ir": 0, "Bc": 0, "Bi": 0, "Bcm": 16, "Bim": 4}
+
+
+def _run() -> dict:
+    proc = subprocess.run([sys.executable, "-m", "renders.bench.count", "--json", *TINY],
+                          capture_output=True, text=True, timeout=1200, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    return {row["name"]: row for row in json.loads(proc.stdout)["rows"]}
+
+
+@pytest.mark.slow
+def test_counts_are_positive_net_of_the_empty_shader_and_repeat():
+    for tool in ("valgrind", "callgrind_control"):
+        if shutil.which(tool) is None:
+            pytest.fail(f"no {tool} on PATH. " + K.MISSING)
+    first, second = _run(), _run()
+    assert set(first) == {EMPTY, OURS, BLENDER}
+    for name, row in first.items():
+        counted = row["renders"][K.MEASURED]
+        assert counted["Ir"] > 0 and counted["Bc"] > 0, (name, counted)
+    for name in (OURS, BLENDER):
+        net = first[name]["per_query"]["Ir"]
+        assert net > 50, f"{name}: {net} instructions per query over the empty shader's"
+    assert first[OURS]["per_query"]["Ir"] != first[BLENDER]["per_query"]["Ir"]
+    assert first[OURS]["vs_blender"]["Ir"] > 0
+    for name in first:
+        a, b = first[name]["renders"][K.MEASURED], second[name]["renders"][K.MEASURED]
+        for event in K.EVENTS:
+            assert abs(a[event] - b[event]) <= RELATIVE * max(a[event], b[event]) + SLACK[event], (
+                f"{name} {event}: {a[event]} then {b[event]} in a second process")
+
+
+def test_missing_valgrind_is_an_error_that_says_how_to_install_it(monkeypatch, capsys):
+    monkeypatch.setattr(K.shutil, "which", lambda tool: None)
+    assert K.main(TINY) == 2
+    err = capsys.readouterr().err
+    assert "valgrind is not installed" in err and "setup_env.sh" in err
+
+
+def test_read_dump_takes_the_summary_by_event(tmp_path):
+    dump = tmp_path / "callgrind.out.3"
+    dump.write_text("# callgrind format\nevents: Ir Bc Bcm Bi Bim\nsummary: 10 4 1 2 0\n"
+                    "fn=(1) f\n0 10 4 1 2 0\ntotals: 10 4 1 2 0\n")
+    assert K.read_dump(dump) == {"Ir": 10, "Bc": 4, "Bcm": 1, "Bi": 2, "Bim": 0}
