@@ -1,6 +1,7 @@
 """`make bench-count` (issue 23): what a query costs, counted instead of timed.
 
-    .venv/bin/python -m renders.bench.count [--quick] [--only TEXT] [--json] [--save FILE]
+    .venv/bin/python -m renders.bench.count [--quick] [--only TEXT] [--json]
+                                            [--resolution N] [--samples N] [--nodes N] [--nodes-4d N]
 
 Times on a shared machine move by 2-4x between runs; instruction and branch counts do
 not. Callgrind (valgrind) runs one bpy process with Cycles on the CPU, OSL and one
@@ -13,8 +14,9 @@ the third counted, the second checked against it (renders/bench/count_worker.py)
 
     (count of a configuration - count of the empty shader) / (pixels x samples x nodes)
 
-and ours ÷ Blender's Voronoi (OSL) per case. Deterministic: the same build counts the
-same again (tests/test_bench_count.py), so a 1 % change is a change.
+and ours ÷ Blender's Voronoi (OSL) per case. The same build counts the same again, to
+tens of instructions a render (tests/test_bench_count.py: within 0.5 % on 16x16 pixels;
+the default workload's per-query counts move by about 0.01), so a 1 % change is a change.
 """
 from __future__ import annotations
 
@@ -51,8 +53,9 @@ WORKLOADS = {"full": dict(resolution=64, samples=1, nodes=BENCH_WORKLOADS["full"
 MIN_DENOMINATOR = 0.05
 COUNTED = "*ShadingContext::execute(*"  # callgrind --toggle-collect
 DUMP_AT = "getloadavg"  # the worker calls os.getloadavg() after each render
-# Of count_worker.COUNTED_RENDERS: the one the table reads, and the one checked against it
-# (the second render of a material, the first counted, runs 78 instructions more in all).
+# Of count_worker.COUNTED_RENDERS: the one the table reads, and the one checked against it.
+# They differ by tens of instructions a render (glibc's malloc inside execute takes longer
+# or shorter paths with its heap's state): 0.005 % of the default workload's counts.
 MEASURED, REPEAT = "third", "second"
 MISSING = ("valgrind is not installed: make bench-count and tests/test_bench_count.py "
            "count with its callgrind. scripts/setup_env.sh installs it (as root, with "
@@ -213,8 +216,8 @@ def parse_args(argv=None):
                     "with their Blender counterpart and the empty shader")
     for key in ("resolution", "samples", "nodes", "nodes_4d"):
         ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
-    ap.add_argument("--json", action="store_true", help="print JSON instead of markdown")
-    ap.add_argument("--save", type=Path, metavar="FILE", help="also write the JSON to FILE")
+    ap.add_argument("--json", action="store_true", help="print JSON (every render's counts) "
+                    "instead of markdown")
     return ap.parse_args(argv)
 
 
@@ -222,13 +225,16 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     spec = dict(WORKLOADS["quick" if args.quick else "full"])
     spec.update({k: getattr(args, k) for k in spec if getattr(args, k) is not None})
+    cases = QUICK_CASES if args.quick else CASES
+    if not case_configs(cases, spec["nodes"], spec["nodes_4d"], args.only)[1:]:
+        print(f"error: no noise configuration of the cases {cases} matches --only "
+              f"{args.only}", file=sys.stderr)
+        return 2
     try:
-        payload = measure(spec, QUICK_CASES if args.quick else CASES, args.only)
+        payload = measure(spec, cases, args.only)
     except ValgrindMissing as err:
         print("error: " + str(err), file=sys.stderr)
         return 2
-    if args.save:
-        args.save.write_text(json.dumps(payload, indent=1))
     print(json.dumps(payload, indent=1) if args.json else markdown(payload))
     return 0
 
