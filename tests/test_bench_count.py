@@ -3,8 +3,8 @@
 The slow test runs the command twice on one tiny case (2D F1, 16x16 pixels, one node:
 the empty shader, ours and Blender's Voronoi) and checks that what the table reads can mean
 something: counts positive, each noise well above the empty shader, ours not Blender's,
-and the same counts from a second process (the point of counting: a time here moves by
-2-4x between runs). Without valgrind it fails, saying how to install it.
+and the same instruction and branch counts from a second process (the point of
+counting: a time here moves by 2-4x between runs). Without valgrind it fails, saying how to install it.
 """
 from __future__ import annotations
 
@@ -25,10 +25,11 @@ REPO = Path(__file__).resolve().parent.parent
 TINY = ["--only", "2D F1", "--resolution", "16", "--samples", "1", "--nodes", "1"]
 OURS, BLENDER, EMPTY = C.cellular_name(2, 0), C.blender_name(2, 0), C.empty_name("osl", 1)
 # Counts of one build agree across processes within 0.5 % (seen: 0.09 % of instructions,
-# 0.22 % of conditional branches, from those malloc paths); a render's simulated
-# mispredictions (about 50 in the empty shader's) moved by up to 8 counts, so they are
-# allowed 16 more.
-RELATIVE, SLACK = 0.005, {"Ir": 0, "Bc": 0, "Bi": 0, "Bcm": 16, "Bim": 4}
+# 0.22 % of conditional branches, from those malloc paths). Not the mispredictions,
+# simulated: one branch of liboslexec, once per query, was mispredicted at every query
+# of a render and at none of the next (4D F2 read 10.8, 11.8 and 12.8 per query in three
+# runs), so they are only checked to be mispredictions of branches that ran.
+REPEATABLE, RELATIVE = ("Ir", "Bc", "Bi"), 0.005
 
 
 def _run() -> dict:
@@ -55,9 +56,10 @@ def test_counts_are_positive_net_of_the_empty_shader_and_repeat():
     assert first[OURS]["vs_blender"]["Ir"] > 0
     for name in first:
         a, b = first[name]["renders"][K.MEASURED], second[name]["renders"][K.MEASURED]
-        for event in K.EVENTS:
-            assert abs(a[event] - b[event]) <= RELATIVE * max(a[event], b[event]) + SLACK[event], (
+        for event in REPEATABLE:
+            assert abs(a[event] - b[event]) <= RELATIVE * max(a[event], b[event]), (
                 f"{name} {event}: {a[event]} then {b[event]} in a second process")
+        assert 0 <= a["Bcm"] <= a["Bc"] and 0 <= a["Bim"] <= a["Bi"], (name, a)
 
 
 def test_missing_valgrind_is_an_error_that_says_how_to_install_it(monkeypatch, capsys):

@@ -17,6 +17,11 @@ the third counted, the second checked against it (renders/bench/count_worker.py)
 and ours ÷ Blender's Voronoi (OSL) per case. The same build counts the same again, to
 tens of instructions a render (tests/test_bench_count.py: within 0.5 % on 16x16 pixels;
 the default workload's per-query counts move by about 0.01), so a 1 % change is a change.
+Not so the mispredictions, which callgrind simulates (2-bit counters indexed by address
+and recent history): a branch that OSL's own code (liboslexec) takes once per query was
+mispredicted at every query in one render and at none in the next, after a different
+malloc path early on, so they move by up to 1 per query between renders and runs (4D F2
+read 10.8, 11.8 and 12.8): a guide, not a measure.
 """
 from __future__ import annotations
 
@@ -187,7 +192,10 @@ def describe(spec: dict, payload: dict) -> str:
             f"(count − the empty shader's) / (pixels × samples × nodes); ours with the "
             f"optimal order, uniform grid, PCG; Blender's Voronoi Texture in OSL. The second "
             f"render of each counts within {100 * payload['repeat_spread']:.4f} % of the "
-            f"third's instructions. Wall time {payload['wall_s']:.0f} s.")
+            f"third's instructions. Mispredictions are simulated (2-bit counters indexed by "
+            f"address and history) and move by up to 1 per query between renders and runs "
+            f"(one branch of liboslexec, once per query, predicted or not). Wall time "
+            f"{payload['wall_s']:.0f} s.")
 
 
 def measure(spec: dict, cases, only: list[str]) -> dict:
