@@ -50,7 +50,7 @@ test-parity: venv
 	start=$$(date +%s); \
 	CELLULAR_PARITY_ALL=1 $(PY) -m pytest tests/test_voronoi_parity.py -p no:cacheprovider; s1=$$?; \
 	CELLULAR_PARITY_ALL=1 $(PY45) -m pytest tests/test_voronoi_parity.py -m bpy45 -p no:cacheprovider; s2=$$?; \
-	$(PY) tests/test_voronoi_parity.py tests/out/parity; \
+	$(PY) -m tests.test_voronoi_parity tests/out/parity; \
 	echo "wall time $$(( $$(date +%s) - start )) s"; [ $$s1 -eq 0 ] && [ $$s2 -eq 0 ]
 
 render: venv

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from bpy_runner import REPO, bpy_version, run_bpy_function, run_bpy_functions
+from renders.bpy_process import REPO, bpy_version, run_bpy_function, run_bpy_functions
 from addon.shader_source import addon_version, version_string
 from addon.shader_variants import GROUP_VARIANTS
 

@@ -6,7 +6,7 @@ functions run one after the other in one fresh bpy process (a start of bpy costs
 """
 import pytest
 
-from bpy_runner import bpy_version, run_bpy_functions
+from renders.bpy_process import bpy_version, run_bpy_functions
 from addon.shader_source import addon_version, version_string
 
 pytestmark = pytest.mark.bpy45

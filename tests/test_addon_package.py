@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from bpy_runner import REPO, run_bpy_function
+from renders.bpy_process import REPO, run_bpy_function
 
 pytestmark = pytest.mark.bpy45
 

@@ -7,8 +7,7 @@ settings (which disables the extension), enable it again, quit.
 """
 import pytest
 
-from bpy_runner import run_bpy
-from test_addon_common import SCENE
+from renders.bpy_process import run_bpy
 from test_addon_package import built_zip  # noqa: F401 (a fixture: the validated zip)
 
 pytestmark = pytest.mark.bpy45
@@ -47,7 +46,8 @@ report({"disabled_by_reset": disabled, "enabled_again": module in bpy.context.pr
 
 
 def test_unregister_twice_is_harmless(tmp_path):
-    reports, printed = _printed_at_exit(SCENE + r'''
+    reports, printed = _printed_at_exit(r'''
+from tests.bpy_side.common import register_addon
 addon = register_addon()
 addon.unregister()
 addon.unregister()   # what Blender's disable does after the exit hook

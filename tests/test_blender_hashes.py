@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 
 from addon import vocabulary as vocab
-from cycles_probe import probe
+from tests.probe.runner import probe
 from generator import emit_osl, hashes, kernels
 from generator.reference import Settings, evaluate
-from probe.encoding import SELECTOR_OSL, decode, face_attributes, layout, query_image
+from tests.probe.encoding import SELECTOR_OSL, decode, face_attributes, layout, query_image
 from renders.bpy_process import run_bpy_function
 
 HASHNOISE_OSL = (
@@ -303,7 +303,7 @@ def osl_cases() -> list:
 
 @pytest.mark.slow
 def test_osl_agrees_with_the_reference_under_blender_hashes():
-    from cycles_probe import compare_all
+    from tests.probe.cache import compare_all
     from test_osl_agrees_with_reference import random_queries
     result = probe(osl_cases(), random_queries(200, seed=21))
     failures, ties = [], 0

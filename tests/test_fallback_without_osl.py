@@ -19,7 +19,7 @@ import pytest
 
 from addon import fallback
 from addon import vocabulary as vocab
-from bpy_runner import bpy_version, run_bpy_function
+from renders.bpy_process import bpy_version, run_bpy_function
 
 pytestmark = pytest.mark.bpy45
 RUNNING_HASH = "BLENDER_5" if bpy_version() >= (5, 0) else "BLENDER_4"

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from bpy_runner import REPO
+from renders.bpy_process import REPO
 from renders import compare, farm, farm_cluster
 from renders.catalogue import ANIMATIONS
 from renders.farm_frames import frame_path, parse_frames

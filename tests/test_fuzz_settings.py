@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import cycles_probe
 from addon import vocabulary as vocab
-from bpy_runner import bpy_version, run_bpy_function
-from probe.encoding import decode
+from renders.bpy_process import bpy_version, run_bpy_function
+from tests.probe.encoding import decode
+from tests.probe.runner import probe
 
 pytestmark = [pytest.mark.bpy45, pytest.mark.slow]
 
@@ -47,7 +47,7 @@ QUERIES = 16              # shading points per case and output group
 RENDER_TIMEOUT = 300.0    # seconds per bpy process: a hang fails the test
 RENDER_SECONDS_LIMIT = 150.0  # the render call itself (mostly compile + JIT)
 OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random", "Radius")
-# The film cannot carry NaN/Inf; the selector codes them (cycles_probe.SENTINELS) and
+# The film cannot carry NaN/Inf; the selector codes them (tests/probe/encoding.py: SENTINELS) and
 # decode() turns them back, so a non-finite output shows as one here.
 
 NAN, INF = float("nan"), float("inf")
@@ -240,10 +240,10 @@ def renders():
     for case, typed in zip(node_cases, report["typed_read_back"]):
         case["typed_read_back"] = typed  # what the sockets hold (Blender clamps typed values)
     seconds = {"node": (time.perf_counter() - start, report["render_seconds"])}
-    attribute = cycles_probe.probe(attribute_cases, query_points(rng, ATTRIBUTE_CASES),
+    attribute = probe(attribute_cases, query_points(rng, ATTRIBUTE_CASES),
                                    timeout=RENDER_TIMEOUT)
     seconds["attributes"] = (attribute.seconds, attribute.render_seconds)
-    typed = cycles_probe.probe(typed_cases, query_points(rng, TYPED_SCRIPT_CASES),
+    typed = probe(typed_cases, query_points(rng, TYPED_SCRIPT_CASES),
                                constant_settings=True, timeout=RENDER_TIMEOUT)
     seconds["typed"] = (typed.seconds, typed.render_seconds)
     print("fuzz renders (process s, render s):", seconds)

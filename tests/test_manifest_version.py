@@ -7,7 +7,7 @@ promise and the tests cannot drift apart.
 import re
 import tomllib
 
-from bpy_runner import REPO
+from renders.bpy_process import REPO
 
 
 def pinned_blender_versions() -> list[tuple[int, int]]:

@@ -30,11 +30,12 @@ import pytest
 
 from addon import shader_variants as sv
 from addon import vocabulary as vocab
-from bpy_runner import REPO, bpy_version, run_bpy_function
-from cycles_probe import compare_all, probe
-from near_integers import near_integers
-from probe.encoding import decode, layout, query_image
-from probe.runner import ProbeResult
+from renders.bpy_process import REPO, bpy_version, run_bpy_function
+from tests.probe.cache import compare_all
+from tests.probe.runner import probe
+from tests.near_integers import near_integers
+from tests.probe.encoding import decode, layout, query_image
+from tests.probe.runner import ProbeResult
 
 pytestmark = [pytest.mark.bpy45, pytest.mark.slow]
 

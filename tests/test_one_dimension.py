@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from addon import vocabulary as vocab
-from cycles_probe import compare_all, probe
+from tests.probe.cache import compare_all
+from tests.probe.runner import probe
 from generator.oracle import brute_force
 from generator.reference import Settings, evaluate, query_points, sanitize, search
 

@@ -1,12 +1,12 @@
 """The OSL shader, rendered by Cycles, agrees with generator.reference (issue 3, item 3).
 
 Every combination dimension x feature x metric x grid x traversal (240), plus the MCG
-and permutation-table hashes on subsets, is rendered in ONE image (see cycles_probe) at a few hundred random
+and permutation-table hashes on subsets, is rendered in ONE image (see tests/probe/) at a few hundred random
 queries; the exhaustive run renders >= 10,000 queries per combination. The reference is
 evaluated at the Vector and W read back from the render, so float rounding of the query
 positions cannot cause a disagreement. The render takes ~20 s (one JIT); the reference
 ~210 s on a cold cache (2 processes), so its results are cached under tests/out/,
-keyed by the reference's sources (cycles_probe.REFERENCE_CACHE).
+keyed by the reference's sources (tests/probe/cache.py: REFERENCE_CACHE).
 """
 from __future__ import annotations
 
@@ -22,9 +22,12 @@ import numpy as np
 import pytest
 
 import generator.reference  # noqa: F401 (a broken reference fails this suite, never skips it)
-from bpy_runner import REPO
-from cycles_probe import SHADER_PATH, compare, compare_all, probe, settings_of
-from near_integers import near_integers
+from renders.bpy_process import REPO
+from tests.probe.cache import compare_all
+from tests.probe.compare import compare
+from tests.probe.encoding import settings_of
+from tests.probe.runner import SHADER_PATH, probe
+from tests.near_integers import near_integers
 
 EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
 SAMPLE_QUERIES = 200
@@ -34,7 +37,7 @@ HARD_QUERIES = EXHAUSTIVE_QUERIES if EXHAUSTIVE else SAMPLE_QUERIES
 RESULTS = Path(__file__).resolve().parent / "out" / "exhaustive"
 EXHAUSTIVE_BATCH = 24          # combinations per render in the exhaustive run
 # Queries whose chosen point differs from the reference's but is equally close (see
-# cycles_probe.tie_queries) are accepted, up to this fraction of all queries.
+# tests/probe/compare.py: tie_queries) are accepted, up to this fraction of all queries.
 MAX_TIE_FRACTION = 1e-3
 
 
@@ -361,14 +364,12 @@ def test_uniform_variant_agrees_with_reference_wherever_a_node_runs_it(variant):
 def test_a_broken_reference_fails_this_suite_instead_of_skipping():
     """If generator.reference cannot be imported, importing this module must fail
     (an error pytest reports), not skip: a skip would hide a broken reference."""
-    tests = Path(__file__).resolve().parent
-    code = "\n".join([
+    code = "\n".join([  # run from the repository: `python -c` imports from there
         "import importlib, sys",
-        f"sys.path[:0] = [{str(tests)!r}, {str(tests.parent)!r}]",
         "sys.modules['generator.reference'] = None  # importing it raises ImportError",
         "import pytest",
         "try:",
-        f"    importlib.import_module({Path(__file__).stem!r})",
+        f"    importlib.import_module('tests.{Path(__file__).stem}')",
         "except ImportError:",
         "    print('fails')",
         "except pytest.skip.Exception:",
@@ -376,5 +377,5 @@ def test_a_broken_reference_fails_this_suite_instead_of_skipping():
         "else:",
         "    print('imports')"])
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=300)
+                         timeout=300, cwd=REPO)
     assert run.stdout.strip() == "fails", run.stdout + run.stderr

@@ -15,7 +15,8 @@ import pytest
 
 import generator.reference  # noqa: F401 (a broken reference fails this suite, never skips it)
 from addon import vocabulary as vocab
-from cycles_probe import compare_all, probe
+from tests.probe.cache import compare_all
+from tests.probe.runner import probe
 
 QUERIES = 200
 NAN, INF = float("nan"), float("inf")

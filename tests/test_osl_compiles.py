@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from bpy_runner import REPO, run_bpy_function
+from renders.bpy_process import REPO, run_bpy_function
 
 SHADERS = sorted((REPO / "osl").glob("*.osl"))
 INCLUDE = re.compile(r'^\s*#\s*include\s*[<"]([^>"]+)[>"]', re.MULTILINE)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import pytest
 
-from cycles_probe import SHADER_PATH, compare_all, probe
+from tests.probe.cache import compare_all
+from tests.probe.runner import SHADER_PATH, probe
 from test_osl_agrees_with_reference import random_queries
 
 MUTANTS = {

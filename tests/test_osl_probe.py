@@ -8,7 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cycles_probe import probe, settings_of
+from tests.probe.encoding import settings_of
+from tests.probe.runner import probe
 
 # The shipped shader's parameters, for the test shaders below that stand in for it.
 SIGNATURE = """

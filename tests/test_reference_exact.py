@@ -27,7 +27,7 @@ from generator.oracle import brute_force, brute_force_feature
 from generator.reference import Settings, query_points, sanitize, search
 from generator.stats import random_queries
 from generator.tables import tables
-from near_integers import near_integers
+from tests.near_integers import near_integers
 
 EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
 QUERIES = int(os.environ.get("CELLULAR_EXHAUSTIVE_QUERIES", "100000")) if EXHAUSTIVE else 240

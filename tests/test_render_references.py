@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from bpy_runner import REPO, bpy_version, run_bpy
+from renders.bpy_process import REPO, bpy_version, run_bpy
 from renders import compare, figure
 
 VERSION = "%d.%d" % bpy_version()

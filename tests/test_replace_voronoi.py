@@ -6,7 +6,7 @@ The bpy side is tests/bpy_side/replace_voronoi.py; its functions run in one bpy 
 """
 import pytest
 
-from bpy_runner import bpy_version, run_bpy_functions
+from renders.bpy_process import bpy_version, run_bpy_functions
 
 pytestmark = pytest.mark.bpy45
 HASH = "BLENDER_5" if bpy_version() >= (5, 0) else "BLENDER_4"

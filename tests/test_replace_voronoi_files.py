@@ -7,7 +7,7 @@ The bpy side is tests/bpy_side/replace_voronoi_files.py; its functions run in on
 """
 import pytest
 
-from bpy_runner import run_bpy_functions
+from renders.bpy_process import run_bpy_functions
 
 pytestmark = pytest.mark.bpy45
 SIDE = "tests.bpy_side.replace_voronoi_files"

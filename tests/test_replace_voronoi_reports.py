@@ -10,16 +10,12 @@ enough), Blender's 3^d window replayed on the same points.
 The bpy side is tests/bpy_side/replace_voronoi_reports.py.
 """
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import voronoi_truth as truth  # noqa: E402
-from bpy_runner import bpy_version, run_bpy_function  # noqa: E402
+from tests import voronoi_truth as truth
+from renders.bpy_process import bpy_version, run_bpy_function
 
 pytestmark = pytest.mark.bpy45
 VERSION = 5 if bpy_version() >= (5, 0) else 4

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from bpy_runner import run_bpy
+from renders.bpy_process import run_bpy
 from renders.catalogue import ANIMATIONS
 
 pytestmark = pytest.mark.bpy45

@@ -14,8 +14,10 @@ import pytest
 
 from addon import shader_variants as sv
 from addon import vocabulary as vocab
-from bpy_runner import REPO, run_bpy_function
-from cycles_probe import compare, compare_all, probe
+from renders.bpy_process import REPO, run_bpy_function
+from tests.probe.cache import compare_all
+from tests.probe.compare import compare
+from tests.probe.runner import probe
 from generator import emit_osl
 from generator.tables import tables
 

@@ -18,7 +18,7 @@ Position, W and Radius undecided; they are counted (ties) and left out of those 
 ``make test`` runs SAMPLE_CASES (a spread over dimension x feature x metric x Detail x
 Randomness) under both bpy versions; ``make test-parity`` (CELLULAR_PARITY_ALL=1) runs
 every case, writes tests/out/parity/<blender>.json and prints the markdown table
-(tests/out/parity/parity.md): ``python tests/test_voronoi_parity.py``.
+(tests/out/parity/parity.md): ``python -m tests.test_voronoi_parity``.
 """
 from __future__ import annotations
 
@@ -32,13 +32,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-import voronoi_truth as truth  # noqa: E402
-from addon import vocabulary as vocab  # noqa: E402
-from probe.encoding import block_origin, tile_query_index  # noqa: E402
-from renders.bpy_process import REPO, bpy_version, run_bpy_function  # noqa: E402
+from tests import voronoi_truth as truth
+from addon import vocabulary as vocab
+from tests.probe.encoding import block_origin, tile_query_index
+from renders.bpy_process import REPO, bpy_version, run_bpy_function
 
 TOL = 1e-4
 FOLD_TOL = 1e-3   # Blender's float32 Smooth F1 fold vs its float64 replay (see below)

@@ -8,7 +8,7 @@ from collections import Counter
 
 import pytest
 
-from bpy_runner import run_bpy_function
+from renders.bpy_process import run_bpy_function
 
 pytestmark = pytest.mark.bpy45
 
