@@ -65,7 +65,7 @@ bench: venv
 
 # make farm SCENE=flake FRAMES=1-48 ARGS="--partition long --time 00:20:00" (docs/farm.md)
 farm: venv
-	$(PY) renders/farm.py $(if $(SCENE),--scene $(SCENE),) $(if $(FRAMES),--frames $(FRAMES),) $(ARGS)
+	$(PY) -m renders.farm $(if $(SCENE),--scene $(SCENE),) $(if $(FRAMES),--frames $(FRAMES),) $(ARGS)
 
 clean:
 	rm -rf dist build renders/out tests/out

@@ -46,7 +46,7 @@ if [ "${SKIP_BPY45:-0}" != 1 ]; then
   make_venv .venv-bpy45 3.11 bpy==4.5.15 numpy==1.26.4 numba==0.68.1 pytest==9.2.0 pytest-xdist==3.8.0
 fi
 
-# --- Slurm and munge for the farm (renders/farm.py, tests/test_farm_slurm.py) ----------
+# --- Slurm and munge for the farm (renders/farm/, tests/test_farm_slurm.py) ----------
 # Debian's slurm-wlm and munge, from the system package manager (versions not pinned:
 # the distribution's). Only as root and only when missing; otherwise say why and go on:
 # the farm then renders with its local pool and the Slurm test reports itself skipped.

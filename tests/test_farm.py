@@ -1,5 +1,5 @@
-"""renders/farm.py without Slurm: frames, the proof that a PNG is finished, bad input
-refused before anything runs, and the local pool rendering only what is missing.
+"""The farm (renders/farm/) without Slurm: frames, the proof that a PNG is finished, bad
+input refused before anything runs, and the local pool rendering only what is missing.
 (The same run through a real one-node Slurm cluster: tests/test_farm_slurm.py.)
 """
 from __future__ import annotations
@@ -13,8 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from renders import farm, farm_engines, farm_frames, farm_task
-from renders.farm_task import record_path, state_folder
+from renders.farm import cli, engines, task
+from renders.farm import frames as farm_frames  # `frames` names lists of frames here
+from renders.farm.task import record_path, state_folder
 
 SMALL = ["--resolution", "64x48", "--samples", "1", "--poll", "0.5"]
 
@@ -91,7 +92,7 @@ def test_a_damaged_frame_is_never_published(tmp_path):
 # --- bad input, before anything runs ----------------------------------------------------
 
 def run_farm(capsys, *options) -> tuple[int, str]:
-    status = farm.main(list(options))
+    status = cli.main(list(options))
     captured = capsys.readouterr()
     return status, captured.out + captured.err
 
@@ -148,10 +149,10 @@ def fake_slurm(folder: Path, sinfo_status: int) -> Path:
 def test_no_shared_folder_is_an_error_before_any_frame_is_submitted(tmp_path, capsys, monkeypatch):
     bin_folder = fake_slurm(tmp_path / "bin", sinfo_status=0)
     monkeypatch.setenv("PATH", f"{bin_folder}{os.pathsep}{os.environ['PATH']}")
-    engine = farm_engines.Slurm(tmp_path / "logs", "flake", threads=2, partition="render",
+    engine = engines.Slurm(tmp_path / "logs", "flake", threads=2, partition="render",
                                 time_limit="00:10:00", extra=["--account=vis"])
-    with pytest.raises(farm_engines.EngineError, match="no shared folder between this host"):
-        engine.check_shared_folder(tmp_path, ["python3", "farm_task.py"], timeout=30)
+    with pytest.raises(engines.EngineError, match="no shared folder between this host"):
+        engine.check_shared_folder(tmp_path, ["python3", "-m", "renders.farm.task"], timeout=30)
     calls = (bin_folder / "sbatch.calls").read_text().splitlines()
     assert len(calls) == 1 and "--wait" in calls[0]
     for option in ("--partition=render", "--time=00:10:00", "--account=vis", "--cpus-per-task=2"):
@@ -162,13 +163,13 @@ def test_no_shared_folder_is_an_error_before_any_frame_is_submitted(tmp_path, ca
 def test_auto_engine_renders_locally_when_no_slurm_controller_answers(tmp_path, capsys, monkeypatch):
     bin_folder = fake_slurm(tmp_path / "bin", sinfo_status=1)
     monkeypatch.setenv("PATH", f"{bin_folder}{os.pathsep}{os.environ['PATH']}")
-    args = farm.build_parser().parse_args(["--out", str(tmp_path)])
+    args = cli.build_parser().parse_args(["--out", str(tmp_path)])
     args.stem = "rock"
-    assert isinstance(farm.choose_engine(args, tmp_path), farm_engines.LocalPool)
+    assert isinstance(cli.choose_engine(args, tmp_path), engines.LocalPool)
     assert "no Slurm controller answers" in capsys.readouterr().out
     args.engine = "slurm"
-    with pytest.raises(farm.FarmError, match="--engine slurm: sbatch is on PATH but no Slurm"):
-        farm.choose_engine(args, tmp_path)
+    with pytest.raises(cli.FarmError, match="--engine slurm: sbatch is on PATH but no Slurm"):
+        cli.choose_engine(args, tmp_path)
 
 
 # --- records ----------------------------------------------------------------------------
@@ -181,22 +182,22 @@ def test_a_record_being_written_is_never_read_half_done(tmp_path, monkeypatch):
     seen = []
 
     def replace(source, target):
-        seen.append(farm.frame_records(tmp_path, "flake"))  # the partial file is written
+        seen.append(cli.frame_records(tmp_path, "flake"))  # the partial file is written
         real_replace(source, target)
 
     real_replace = os.replace
-    monkeypatch.setattr(farm_task.os, "replace", replace)
-    farm_task.write_record(path, {"frame": 1, "outcome": "running"})
-    farm_task.write_record(path, {"frame": 1, "outcome": "done"})
+    monkeypatch.setattr(task.os, "replace", replace)
+    task.write_record(path, {"frame": 1, "outcome": "running"})
+    task.write_record(path, {"frame": 1, "outcome": "done"})
     assert seen == [[], [{"frame": 1, "outcome": "running"}]]
-    assert farm.frame_records(tmp_path, "flake") == [{"frame": 1, "outcome": "done"}]
+    assert cli.frame_records(tmp_path, "flake") == [{"frame": 1, "outcome": "done"}]
     assert [p.name for p in path.parent.iterdir()] == [path.name]
 
 
 # --- the local pool, for real -----------------------------------------------------------
 
 def attempts(out: Path, frame: int) -> list[dict]:
-    return [r for r in farm.frame_records(out, "flake") if r["frame"] == frame]
+    return [r for r in cli.frame_records(out, "flake") if r["frame"] == frame]
 
 
 @pytest.mark.slow
@@ -244,9 +245,9 @@ def test_local_pool_reruns_only_missing_or_damaged_frames(tmp_path, capsys, monk
 
 def test_progress_counts_frames_and_estimates_the_time_left(tmp_path, capsys, monkeypatch):
     clock = iter([100.0, 110.0, 130.0, 140.0])  # start, then three polls
-    monkeypatch.setattr(farm.time, "monotonic", lambda: next(clock))
-    progress = farm.ProgressLine(tmp_path, "f", [1, 2, 3, 4, 5])
-    progress.update({f: farm_engines.QUEUED for f in (1, 2, 3, 4, 5)})
+    monkeypatch.setattr(cli.time, "monotonic", lambda: next(clock))
+    progress = cli.ProgressLine(tmp_path, "f", [1, 2, 3, 4, 5])
+    progress.update({f: engines.QUEUED for f in (1, 2, 3, 4, 5)})
     assert "0/5 frames done, 0 failed, 0 running, 5 queued; 10 s elapsed, time left " \
            "unknown until a frame is done" in capsys.readouterr().out
     for frame in (1, 2):
@@ -256,9 +257,9 @@ def test_progress_counts_frames_and_estimates_the_time_left(tmp_path, capsys, mo
     record.write_text(json.dumps({"frame": 3, "outcome": "running"}))
     # Frame 5 is missing from this answer but never started: listed late, not failed.
     # 2 frames done in 30 s: 15 s a frame, 2 frames pending.
-    progress.update({4: farm_engines.RUNNING})
+    progress.update({4: engines.RUNNING})
     assert "2/5 frames done, 1 failed, 1 running, 0 queued; 30 s elapsed, time left about " \
            "30 s" in capsys.readouterr().out
-    progress.update({4: farm_engines.RUNNING, 5: farm_engines.QUEUED})
+    progress.update({4: engines.RUNNING, 5: engines.QUEUED})
     assert "1 running, 1 queued; 40 s elapsed, time left about 20 s" in capsys.readouterr().out
     assert progress.failed == [3]

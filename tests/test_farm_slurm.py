@@ -1,4 +1,4 @@
-"""The farm through a real one-node Slurm cluster (renders/farm_cluster.py: munged,
+"""The farm through a real one-node Slurm cluster (renders/farm/cluster.py: munged,
 slurmctld, slurmd on loopback, from a temporary folder), against the local pool.
 
 Four frames of each animation are rendered small by the local pool and by Slurm (one
@@ -19,10 +19,11 @@ from pathlib import Path
 import pytest
 
 from renders.bpy_process import REPO
-from renders import compare, farm, farm_cluster
+from renders import compare
 from renders.catalogue import ANIMATIONS
-from renders.farm_frames import frame_path, parse_frames
-from renders.farm_task import state_folder
+from renders.farm import cli, cluster as one_node
+from renders.farm.frames import frame_path, parse_frames
+from renders.farm.task import state_folder
 
 pytestmark = [pytest.mark.slurm, pytest.mark.slow]
 
@@ -33,20 +34,20 @@ TIMINGS = REPO / "tests" / "out" / "farm" / "timings.json"
 
 
 def render(out: Path, scene: str, engine: str) -> dict:
-    """farm.main in this process (its tasks are fresh processes), output captured."""
+    """cli.main in this process (its tasks are fresh processes), output captured."""
     printed = io.StringIO()
     start = time.monotonic()
     with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(printed):
-        status = farm.main(["--scene", scene, "--frames", FRAMES, "--out", str(out),
+        status = cli.main(["--scene", scene, "--frames", FRAMES, "--out", str(out),
                             "--engine", engine, *SMALL])
     return {"status": status, "output": printed.getvalue(), "out": out,
-            "wall": time.monotonic() - start, "records": farm.frame_records(out, scene)}
+            "wall": time.monotonic() - start, "records": cli.frame_records(out, scene)}
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict:
     """Every render of this module, with the cluster up only while Slurm renders."""
-    reason = farm_cluster.why_unavailable()
+    reason = one_node.why_unavailable()
     if reason:
         pytest.skip(f"no one-node Slurm cluster here: {reason}")
     folder = tmp_path_factory.mktemp("farm")
@@ -55,7 +56,7 @@ def runs(tmp_path_factory) -> dict:
         patch.setenv("BLENDER_USER_RESOURCES", str(folder / "user"))
         for scene in ANIMATIONS:
             results["local", scene] = render(folder / "local", scene, "local")
-        with farm_cluster.OneNodeCluster(cpus=2) as cluster:
+        with one_node.OneNodeCluster(cpus=2) as cluster:
             for name, value in cluster.env.items():
                 patch.setenv(name, value)
             patch.setenv("CELLULAR_FARM_KILL_FRAME", str(KILLED[1]))

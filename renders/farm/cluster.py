@@ -3,7 +3,7 @@ slurmctld and slurmd with a minimal slurm.conf, for the farm's test and for tryi
 ``make farm`` on one machine. Needs Debian's slurm-wlm and munge (scripts/setup_env.sh
 installs them as root) and root, since slurmd starts tasks as their users.
 
-    .venv/bin/python renders/farm_cluster.py -- make farm SCENE=flake FRAMES=1-8
+    .venv/bin/python -m renders.farm.cluster -- make farm SCENE=flake FRAMES=1-8
 
 runs the command with SLURM_CONF pointing at a fresh cluster and stops every daemon
 afterwards, also when the command fails.
@@ -207,7 +207,7 @@ def main(argv: list[str]) -> int:
             print(f"one-node Slurm cluster up: SLURM_CONF={cluster.env['SLURM_CONF']}", flush=True)
             return subprocess.run(command, env=cluster.env).returncode
     except ClusterUnavailable as error:
-        print(f"farm_cluster.py: error: {error}", file=sys.stderr)
+        print(f"renders.farm.cluster: error: {error}", file=sys.stderr)
         return 2
 
 

@@ -1,9 +1,9 @@
 """The farm's Blender side, one fresh process per call (never next to pip's OpenImageIO):
 
-    python renders/farm_bpy.py build NAME FOLDER WxH SAMPLES SEED  # NAME.blend of an animation
-    python renders/farm_bpy.py info FILE.blend                     # its frame range, as JSON
-    python renders/farm_bpy.py frame FILE.blend N OUTPUT THREADS   # as `blender -b FILE -o OUTPUT -t THREADS -f N`
-    blender -b --python renders/farm_bpy.py -- <the same>          # with a real Blender
+    python -m renders.farm.bpy_task build NAME FOLDER WxH SAMPLES SEED  # NAME.blend of an animation
+    python -m renders.farm.bpy_task info FILE.blend                     # its frame range, as JSON
+    python -m renders.farm.bpy_task frame FILE.blend N OUTPUT THREADS   # as `blender -b FILE -o OUTPUT -t THREADS -f N`
+    blender -b --python renders/farm/bpy_task.py -- <the same>          # with a real Blender
 
 ``frame`` opens the saved file and nothing else: the add-on is never imported, as on a
 farm where stock Blender renders the .blend.
@@ -14,7 +14,9 @@ import json
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+# `blender --python renders/farm/bpy_task.py` runs this file by path and puts no folder
+# of ours on sys.path: the repository goes first, for `renders`.
+REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
@@ -64,7 +66,7 @@ COMMANDS = {"build": build, "info": info, "frame": frame}
 def main(argv: list[str]) -> int:
     arguments = script_arguments(argv)
     if not arguments or arguments[0] not in COMMANDS:
-        print(f"farm_bpy.py: error: give one of {sorted(COMMANDS)}; see the docstring",
+        print(f"bpy_task.py: error: give one of {sorted(COMMANDS)}; see the docstring",
               file=sys.stderr)
         return 2
     COMMANDS[arguments[0]](*arguments[1:])

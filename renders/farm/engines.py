@@ -1,5 +1,5 @@
 """Where farm tasks run: a Slurm job array, or a pool of local processes (the default on
-one machine). Both run the same task command (renders/farm_task.py) and answer the same
+one machine). Both run the same task command (renders/farm/task.py) and answer the same
 question while they work: which frames are still queued or running. No bpy here.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Callable
 
-from renders.farm_frames import compact, parse_frames
+from renders.farm.frames import compact, parse_frames
 
 TaskCommand = Callable[[int | None], list[str]]  # frame (None: from the array index) -> argv
 QUEUED, RUNNING = "queued", "running"
@@ -26,12 +26,13 @@ class EngineError(RuntimeError):
 
 
 class LocalPool:
-    """``workers`` processes at a time on this machine, each task logged to a file."""
+    """``workers`` processes at a time on this machine, each task logged to a file and
+    started in ``workdir`` (None: this process's folder)."""
 
     name = "local pool"
 
-    def __init__(self, workers: int, logs: Path, stem: str):
-        self.workers, self.logs, self.stem = workers, logs, stem
+    def __init__(self, workers: int, logs: Path, stem: str, workdir: Path | None = None):
+        self.workers, self.logs, self.stem, self.workdir = workers, logs, stem, workdir
         self.states: dict[int, str] = {}
         self.processes: dict[int, subprocess.Popen] = {}
         self.lock = threading.Lock()
@@ -56,7 +57,8 @@ class LocalPool:
                 return
             self.states[frame] = RUNNING
             log = open(self.logs / f"{self.stem}_{frame:04d}.local-{os.getpid()}.log", "a")
-            self.processes[frame] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT)
+            self.processes[frame] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
+                                                     cwd=self.workdir)
         try:
             self.processes[frame].wait()
         finally:
@@ -78,14 +80,19 @@ class LocalPool:
 
 class Slurm:
     """One job array per pass: array index = frame number, so a task knows its frame
-    from $SLURM_ARRAY_TASK_ID and squeue/sacct name frames directly."""
+    from $SLURM_ARRAY_TASK_ID and squeue/sacct name frames directly. Its jobs (the
+    shared-folder probe too) start in ``workdir`` (sbatch --chdir), which the nodes must
+    see at the same path."""
 
     name = "Slurm"
 
     def __init__(self, logs: Path, stem: str, threads: int, partition: str | None = None,
-                 time_limit: str | None = None, extra: list[str] | None = None):
+                 time_limit: str | None = None, extra: list[str] | None = None,
+                 workdir: Path | None = None):
         self.logs, self.stem = logs, stem
         self.options = [f"--cpus-per-task={threads}", f"--job-name=cellular-{stem}"]
+        if workdir:
+            self.options.append(f"--chdir={workdir}")
         if partition:
             self.options.append(f"--partition={partition}")
         if time_limit:

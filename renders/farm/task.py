@@ -2,16 +2,18 @@
 only when it is complete. Runs on a render node (a Slurm array task, or a worker of the
 local pool) with nothing but Python; no bpy is imported here.
 
-    python renders/farm_task.py frame BLEND OUT_FOLDER STEM THREADS RENDERER [N]
-    python renders/farm_task.py probe TOKEN
+    python -m renders.farm.task frame BLEND OUT_FOLDER STEM THREADS RENDERER [N]
+    python -m renders.farm.task probe TOKEN
+
+(run from the repository: the engines start tasks there, renders/farm/engines.py).
 
 RENDERER is a Blender binary (run as ``blender -b BLEND -o ... -t THREADS -f N``) or
-``bpy:<python>`` (that Python runs renders/farm_bpy.py, the pip bpy module). N defaults
+``bpy:<python>`` (that Python runs renders/farm/bpy_task.py, the pip bpy module). N defaults
 to $SLURM_ARRAY_TASK_ID: the array index is the frame number.
 
 Each attempt writes a record OUT_FOLDER/.farm/records/STEM_####.<attempt>.json (host,
 Slurm ids, seconds, outcome); the frame itself goes to .partial-<attempt>-STEM_####.png
-and is renamed to STEM_####.png once farm_frames.png_is_complete says so.
+and is renamed to STEM_####.png once frames.png_is_complete says so.
 
 Test hook: with CELLULAR_FARM_KILL_FRAME=N the first attempt at frame N is killed with
 SIGKILL in mid-render (renderer and task, shortly after Blender has read the file), as a
@@ -30,13 +32,10 @@ import threading
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+from renders.farm.frames import frame_path, partial_name, publish
 
-from renders.farm_frames import frame_path, partial_name, publish  # noqa: E402
-
-FARM_BPY = REPO / "renders" / "farm_bpy.py"
+REPO = Path(__file__).resolve().parents[2]
+BPY_TASK = Path(__file__).with_name("bpy_task.py")
 BPY_PREFIX = "bpy:"
 KILL_FRAME_VARIABLE = "CELLULAR_FARM_KILL_FRAME"
 RENDER_STARTED = "Read blend:"   # Blender's line once the file is open; rendering follows
@@ -61,10 +60,17 @@ def write_record(path: Path, record: dict):
     os.replace(partial, path)
 
 
+def bpy_task_command(renderer: str, *arguments: str) -> list[str]:
+    """renders/farm/bpy_task.py with ``arguments``: a module of the pip bpy's Python (run
+    from the repository), or a script of a Blender binary (which takes it by path)."""
+    if renderer.startswith(BPY_PREFIX):
+        return [renderer[len(BPY_PREFIX):], "-m", "renders.farm.bpy_task", *arguments]
+    return [renderer, "-b", "--factory-startup", "--python", str(BPY_TASK), "--", *arguments]
+
+
 def renderer_command(renderer: str, blend: str, output: str, threads: int, frame: int) -> list[str]:
     if renderer.startswith(BPY_PREFIX):
-        return [renderer[len(BPY_PREFIX):], str(FARM_BPY), "frame", blend, str(frame), output,
-                str(threads)]
+        return bpy_task_command(renderer, "frame", blend, str(frame), output, str(threads))
     return [renderer, "-b", blend, "-o", output, "-t", str(threads), "-f", str(frame)]
 
 
@@ -110,7 +116,7 @@ def render_frame(blend: str, out: str, stem: str, threads: str, renderer: str,
     command = renderer_command(renderer, blend, pattern, int(threads), number)
     print("farm task:", " ".join(command), flush=True)
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                               text=True, errors="replace")
+                               text=True, errors="replace", cwd=REPO)
     armed = kill_is_armed(out_folder, stem, number)
     for line in process.stdout:  # relayed to the task's log
         print(line, end="", flush=True)
@@ -147,5 +153,5 @@ COMMANDS = {"frame": render_frame, "probe": probe}
 
 if __name__ == "__main__":
     if len(sys.argv) < 2 or sys.argv[1] not in COMMANDS:
-        sys.exit(f"farm_task.py: give one of {sorted(COMMANDS)}; see the docstring")
+        sys.exit(f"renders.farm.task: give one of {sorted(COMMANDS)}; see the docstring")
     sys.exit(COMMANDS[sys.argv[1]](*sys.argv[2:]))

@@ -1,8 +1,8 @@
 """Render an animation's frames on a Slurm cluster, or with a local pool of processes.
 
     make farm SCENE=flake FRAMES=1-48 [ARGS="--partition long --time 00:20:00"]
-    .venv/bin/python renders/farm.py --scene rock [--frames 1-72:6] [options]
-    .venv/bin/python renders/farm.py --blend path/to/file.blend --frames 1-10
+    .venv/bin/python -m renders.farm --scene rock [--frames 1-72:6] [options]
+    .venv/bin/python -m renders.farm --blend path/to/file.blend --frames 1-10
 
 Each frame is one task that renders the saved .blend in a fresh process without the
 add-on (``blender -b FILE -f N`` when a Blender binary is on PATH or given, else the pip
@@ -24,22 +24,19 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from renders import catalogue, figure  # noqa: E402
-from renders.farm_bpy import INFO_PREFIX  # noqa: E402
-from renders.farm_engines import QUEUED, RUNNING, EngineError, LocalPool, Slurm, \
-    wait_until_idle  # noqa: E402
-from renders.farm_frames import PARTIAL_PREFIX, FrameSpecError, check_in_range, compact, \
-    frame_path, missing_frames, parse_frames  # noqa: E402
-from renders.farm_task import BPY_PREFIX, FARM_BPY, state_folder  # noqa: E402
+from renders import catalogue, figure
+from renders.farm.bpy_task import INFO_PREFIX
+from renders.farm.engines import QUEUED, RUNNING, EngineError, LocalPool, Slurm, wait_until_idle
+from renders.farm.frames import PARTIAL_PREFIX, FrameSpecError, check_in_range, compact, \
+    frame_path, missing_frames, parse_frames
+from renders.farm.task import BPY_PREFIX, REPO, bpy_task_command, state_folder
 from renders.render import DEFAULT_RESOLUTION, DEFAULT_SAMPLES, UsageError, \
-    parse_resolution, positive_int, writable_folder  # noqa: E402
+    parse_resolution, positive_int, writable_folder
 
 DEFAULT_OUT = REPO / "renders" / "out" / "farm"
-FARM_TASK = REPO / "renders" / "farm_task.py"
+# A task, on a render node: run as a module from the repository (the engines start
+# tasks there: LocalPool's cwd, sbatch --chdir).
+TASK_PYTHON = [sys.executable, "-m", "renders.farm.task"]
 CONTACT_TILE_WIDTH = 160
 
 
@@ -50,7 +47,7 @@ class FarmError(RuntimeError):
 # --- command line -----------------------------------------------------------------------
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="farm.py", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m renders.farm", description=__doc__.split("\n\n")[0])
     what = parser.add_mutually_exclusive_group()
     what.add_argument("--scene", choices=tuple(catalogue.ANIMATIONS), default="rock",
                       help="an animation of renders/catalogue.py (default rock)")
@@ -99,17 +96,12 @@ def resolve_renderer(blender: str | None) -> str:
     return shutil.which("blender") or BPY_PREFIX + sys.executable
 
 
-def bpy_command(renderer: str, *arguments: str) -> list[str]:
-    """Run renders/farm_bpy.py with the renderer's Blender (binary or pip module)."""
-    if renderer.startswith(BPY_PREFIX):
-        return [renderer[len(BPY_PREFIX):], str(FARM_BPY), *arguments]
-    return [renderer, "-b", "--factory-startup", "--python", str(FARM_BPY), "--", *arguments]
-
-
 def run_blender(renderer: str, *arguments: str) -> str:
-    result = subprocess.run(bpy_command(renderer, *arguments), capture_output=True, text=True)
+    """Run renders/farm/bpy_task.py with the renderer's Blender (binary or pip module)."""
+    result = subprocess.run(bpy_task_command(renderer, *arguments), capture_output=True,
+                            text=True, cwd=REPO)
     if result.returncode != 0:
-        raise FarmError(f"Blender failed on `farm_bpy.py {' '.join(arguments)}` (exit "
+        raise FarmError(f"Blender failed on `bpy_task.py {' '.join(arguments)}` (exit "
                         f"{result.returncode}):\n{(result.stdout + result.stderr)[-3000:]}")
     return result.stdout
 
@@ -190,7 +182,7 @@ class ProgressLine:
 
 
 def frame_records(out: Path, stem: str, since: float = 0.0) -> list[dict]:
-    """The tasks' records (renders/farm_task.py) written since ``since`` (a time.time())."""
+    """The tasks' records (renders/farm/task.py) written since ``since`` (a time.time())."""
     records = []
     for path in sorted((state_folder(out) / "records").glob(f"{stem}_*.json")):
         if path.stat().st_mtime >= since:
@@ -237,18 +229,18 @@ def choose_engine(args, logs: Path):
         available, why = Slurm.available()
         if available:
             return Slurm(logs, args.stem, args.threads, args.partition, args.time_limit,
-                         args.sbatch_arg)
+                         args.sbatch_arg, workdir=REPO)
         if args.engine == "slurm":
             raise FarmError(f"--engine slurm: {why}")
         if shutil.which("sbatch"):
             print(f"note: {why}; rendering with the local pool", flush=True)
     workers = args.workers or max(1, (os.cpu_count() or 1) // args.threads)
-    return LocalPool(workers, logs, args.stem)
+    return LocalPool(workers, logs, args.stem, workdir=REPO)
 
 
 def task_command(args, blend: Path, renderer: str):
-    base = [sys.executable, str(FARM_TASK), "frame", str(blend), str(args.out), args.stem,
-            str(args.threads), renderer]
+    base = [*TASK_PYTHON, "frame", str(blend), str(args.out), args.stem, str(args.threads),
+            renderer]
     return lambda frame: base if frame is None else [*base, str(frame)]
 
 
@@ -334,7 +326,7 @@ def farm(args) -> int:
     engine = choose_engine(args, logs)
     blend, frames = resolve_inputs(args, renderer)
     if isinstance(engine, Slurm) and not args.skip_shared_check:
-        engine.check_shared_folder(state_folder(args.out), [sys.executable, str(FARM_TASK)],
+        engine.check_shared_folder(state_folder(args.out), TASK_PYTHON,
                                    args.probe_timeout)
     todo = missing_frames(args.out, args.stem, frames)
     print(f"{args.stem}: {len(frames)} frames ({compact(frames)}), {len(frames) - len(todo)} "
@@ -355,7 +347,7 @@ def farm(args) -> int:
         print(f"frames: {frame_path(args.out, args.stem, finished[0]).parent}/{args.stem}_####.png; "
               f"contact sheet: {contact_sheet(args.out, args.stem, finished)}", flush=True)
     if missing:
-        print(f"farm.py: error: frames {compact(missing)} of {args.stem} are still missing "
+        print(f"farm: error: frames {compact(missing)} of {args.stem} are still missing "
               f"after {args.retries + 1} attempt(s); run the same command again to render "
               f"only those", file=sys.stderr)
         return 1
@@ -370,7 +362,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exit_:  # argparse has printed its message
         return int(exit_.code or 0)
     except (UsageError, FarmError, FrameSpecError, EngineError, figure.ToolMissing) as error:
-        print(f"farm.py: error: {error}", file=sys.stderr)
+        print(f"farm: error: {error}", file=sys.stderr)
         return 2
 
 
