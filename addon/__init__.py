@@ -44,8 +44,7 @@ def register():
     global _registered
     import bpy
     from . import handlers, ui
-    for cls in ui.CLASSES:
-        bpy.utils.register_class(cls)
+    ui.register_classes()
     ui.register_dropdowns()
     for menu, draw in ui.MENU_ENTRIES:
         getattr(bpy.types, menu).append(draw)
@@ -70,7 +69,6 @@ def unregister():
     for menu, draw in reversed(ui.MENU_ENTRIES):
         getattr(bpy.types, menu).remove(draw)
     ui.unregister_dropdowns()
-    for cls in reversed(ui.CLASSES):
-        bpy.utils.unregister_class(cls)
+    ui.unregister_classes()
     atexit.unregister(unregister)
     _registered = False

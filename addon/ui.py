@@ -235,7 +235,7 @@ def replace_selected_voronoi(tree, make_local: bool = False) -> tuple[list, list
 
 class CELLULAR_NOISE_OT_replace_voronoi(bpy.types.Operator):
     """Replace the selected Voronoi Texture nodes by Cellular Noise nodes with the same settings, values, links and look (Cycles OSL only)"""
-    bl_idname = "node.cellular_replace_voronoi"
+    bl_idname = "node.cellular_noise_replace_voronoi"
     bl_label = "Replace with Cellular Noise"
     bl_options = {"REGISTER", "UNDO"}
 
@@ -334,6 +334,8 @@ CLASSES = (
     CELLULAR_NOISE_OT_replace_voronoi,
     CELLULAR_NOISE_PT_node,
 )
+# In order, and in reverse order (as Blender's own add-ons register their classes).
+register_classes, unregister_classes = bpy.utils.register_classes_factory(CLASSES)
 
 # (menu, draw function) pairs appended on register
 MENU_ENTRIES = (

@@ -94,7 +94,7 @@ def test_converted_material_renders_as_before(facts):
 def test_operator_is_offered_only_for_a_selected_voronoi(facts):
     r = facts["poll_and_menus"]
     assert r["not_selected"] is False and r["selected"] is True
-    assert r["drawn"] == ["node.cellular_replace_voronoi"] * 2  # Node menu and context menu
+    assert r["drawn"] == ["node.cellular_noise_replace_voronoi"] * 2  # Node menu and context menu
     assert "UNDO" in r["options"]
 
 

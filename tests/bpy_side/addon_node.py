@@ -192,7 +192,7 @@ def register_unregister_three_times() -> dict:
                 "menu": sum(m.startswith('addon') for m in menu),
                 "header": sum(m.startswith('addon') for m in header),
                 "operators": [hasattr(bpy.types, n) for n in ('NODE_OT_cellular_noise_add', 'NODE_PT_cellular_noise',
-                                                              'NODE_OT_cellular_replace_voronoi')],
+                                                              'NODE_OT_cellular_noise_replace_voronoi')],
                 "dropdown": hasattr(bpy.types.ShaderNodeGroup, 'cellular_noise_feature')}
     out = {"before": snapshot(), "registered": [], "after": []}
     for _ in range(3):

@@ -176,7 +176,7 @@ def undo_restores_voronoi() -> dict:
         out["push"] = str(error)
     try:
         with bpy.context.temp_override(space_data=_editor_context(scene, tree).space_data):
-            out["operator"] = sorted(bpy.ops.node.cellular_replace_voronoi())
+            out["operator"] = sorted(bpy.ops.node.cellular_noise_replace_voronoi())
     except (RuntimeError, TypeError) as error:
         out["operator"] = str(error)
     try:
