@@ -15,7 +15,7 @@ check: venv
 	$(PY) -m generator --check
 
 package: venv
-	$(PY) scripts/build_extension.py
+	$(PY) -m scripts.build_extension
 
 # Test files run two at a time (pytest-xdist, one worker per core; a file stays in one
 # worker, which shares its bpy process among its tests): most of their time is a bpy
@@ -61,7 +61,7 @@ update-references: venv
 	CELLULAR_UPDATE_REFERENCES=1 $(PY45) -m pytest tests/test_render_references.py -m bpy45
 
 bench: venv
-	$(PY) renders/benchmark.py $(if $(QUICK),--quick,) $(ARGS)
+	$(PY) -m renders.benchmark $(if $(QUICK),--quick,) $(ARGS)
 
 # make farm SCENE=flake FRAMES=1-48 ARGS="--partition long --time 00:20:00" (docs/farm.md)
 farm: venv

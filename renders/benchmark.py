@@ -1,11 +1,12 @@
 """`make bench`: Cellular Noise against Worley's order, Blender's Voronoi and MaterialX,
-side by side in one Cycles run (issues 6 and 10).
+side by side in one Cycles run, and the project's performance targets.
 
-    .venv/bin/python renders/benchmark.py [--quick] [--json] [--only TEXT] [--rounds N]
+    .venv/bin/python -m renders.benchmark [--quick] [--json] [--only TEXT] [--rounds N]
 
 Prints a markdown table (median shading time with persistent data after a warm-up,
 time net of the empty shader, ratios to Worley's order and to Blender's Voronoi, and
-compile + JIT of a first render), a scaling table, and the targets of issue 10. With
+compile + JIT of a first render), a scaling table, and the performance targets (ours
+against Blender's Voronoi: speed-ups, the adaptive grid's cost, compile + JIT). With
 --json, prints the same numbers as JSON instead. No number here is a pass/fail test.
 """
 from __future__ import annotations
@@ -20,17 +21,14 @@ import sys
 import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from renders.bpy_process import BpyScriptError, run_bpy  # noqa: E402
-from renders.bench import configs as C  # noqa: E402
-from renders.bench import report  # noqa: E402
+from renders.bpy_process import REPO, BpyScriptError, run_bpy
+from renders.bench import configs as C
+from renders.bench import report
 
 WORKLOADS = {
     # 4 nodes (1 in 4D), not 16: compile + JIT grows with the node count (one 4D Cellular
     # node takes many seconds) and the whole run must stay within ~20 minutes on 2 cores.
-    # target_rounds: of the process of issue 10's target rows (15 rows: ~15 s a round)
+    # target_rounds: of the process of the performance targets' rows (15 rows: ~15 s a round)
     "full": dict(resolution=512, samples=4, nodes=4, nodes_4d=1, rounds=3, target_rounds=9,
                  scene_resolution=(320, 180), scene_samples={"rock": 4, "flake": 1},
                  scene_rounds=1, scene_renders=2, scene_compare_rounds=3, scene_compare_renders=4),
@@ -130,7 +128,7 @@ def run_all(spec: dict) -> dict:
             part = [c for c in spec["configs"]
                     if c["system"] == system and c.get("process", 0) == process]
             if part:
-                # the target rows: more rounds (their medians are what issue 10 reads)
+                # the target rows: more rounds (the performance targets read their medians)
                 rounds = spec.get("target_rounds", spec["rounds"]) if process == 0 else spec["rounds"]
                 out = run_worker(dict(spec, configs=part, rounds=rounds))
                 merged["results"].update(out["results"])
@@ -192,8 +190,8 @@ def describe(spec: dict, blender: str) -> str:
             f"spp, {spec['nodes']} noise nodes summed = {queries / 1e6:.1f} M queries per "
             f"render ({spec['nodes_4d']} node(s) in 4D, all peers alike; "
             f"{min(spec['nodes'], C.NEW_FEATURE_NODES)} "
-            f"node(s) for issue 11's new features); persistent data, warm-up render, median of {spec['rounds']} interleaved "
-            f"rounds ({spec.get('target_rounds', spec['rounds'])} for issue 10's target rows and their "
+            f"node(s) for the new features against Blender's); persistent data, warm-up render, median of {spec['rounds']} interleaved "
+            f"rounds ({spec.get('target_rounds', spec['rounds'])} for the performance targets' rows and their "
             f"baselines, which render in a process of their own; SVM rows in another). CPU s = CPU time of all render threads (the "
             f"steady measure on a shared machine; wall s is shown too); net = CPU s minus the "
             f"empty shader's (same graph and node count, no noise) of the same process; ratios "
@@ -260,7 +258,7 @@ def markdown(payload: dict) -> str:
     return "\n\n".join([
         payload["about"], report.main_table(payload["rows"]),
         report.scaling_tables(payload["rows"]),
-        "Targets (issue 10), same run:\n" + report.targets_text(payload["targets"]),
+        "Performance targets, same run:\n" + report.targets_text(payload["targets"]),
         report.new_features_table(payload["rows"]),
         report.fallback_table(payload["rows"]),
         "Production scenes (paper Table 2 style): " + payload["scenes_note"],

@@ -13,8 +13,9 @@ Two ways in:
 - ``run_bpy(code)`` runs a script body, which reports by calling ``report(obj)``
   (injected: it prints one JSON line); it returns the list of reported objects.
 
-In the subprocess the repository is first on sys.path and ``bpy`` is imported; the
-package ``addon`` is not (tests check that a saved file renders without it).
+In the subprocess the repository is on sys.path (PYTHONPATH, nothing else of the
+caller's) and ``bpy`` is imported; the package ``addon`` is not (tests check that a
+saved file renders without it).
 """
 from __future__ import annotations
 
@@ -26,20 +27,17 @@ import tempfile
 import textwrap
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+from addon import bpy_env  # bpy-free
 
-from addon import bpy_env  # noqa: E402  (bpy-free)
+REPO = Path(__file__).resolve().parent.parent
 
 RESULT_PREFIX = "RESULT:"
 
 # bpy's bundled site-packages first (addon/bpy_env.py, loaded by path so that the
-# package `addon` stays unimported), then the repository, then bpy.
+# package `addon` stays unimported), then bpy.
 PREAMBLE = r'''
 import json, os, runpy, sys
 runpy.run_path(os.path.join(os.environ["CELLULAR_REPO"], "addon", "bpy_env.py"))["add_bundled_site_packages"]()
-sys.path.insert(0, os.environ["CELLULAR_REPO"])
 import bpy
 def report(obj):
     print("RESULT:" + json.dumps(obj), flush=True)
@@ -72,8 +70,8 @@ def run_bpy(code: str, *, python: str | None = None, timeout: float = 600,
         script.write_text(PREAMBLE + "\n" + textwrap.dedent(code))
         run_env = dict(os.environ)
         run_env["CELLULAR_REPO"] = str(REPO)
+        run_env["PYTHONPATH"] = str(REPO)
         run_env["BLENDER_USER_RESOURCES"] = str(Path(tmp) / "user_resources")
-        run_env.pop("PYTHONPATH", None)
         if env:
             run_env.update(env)
         proc = subprocess.run([python or sys.executable, str(script)], stdout=subprocess.PIPE,

@@ -1,4 +1,5 @@
-"""The rock and flake scenes built a second time with Blender's own nodes (issue 10, item 6).
+"""The rock and flake scenes built a second time with Blender's own nodes: `make bench`
+sets them against ours (the paper's Arnold comparison, with Blender's Voronoi Texture).
 
 ``build(scene, noise)`` builds ``renders/scenes.py``'s scene on the uniform grid and then
 replaces every Cellular Noise node, keeping the rest of the material as it is:

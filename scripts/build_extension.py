@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Build and validate the Cellular Noise extension zip with Blender's own extension tool.
 
-    .venv/bin/python scripts/build_extension.py [--output-dir dist]
+    .venv/bin/python -m scripts.build_extension [--output-dir dist]
 
 Uses the ``blender_ext.py`` that ships inside the installed bpy wheel (the same code as
 ``blender --command extension build``), so no Blender binary is needed. Writes
@@ -18,10 +18,10 @@ import tomllib
 import zipfile
 from pathlib import Path
 
+from addon import bpy_env  # bpy-free
+
 REPO = Path(__file__).resolve().parent.parent
 MANIFEST = REPO / "blender_manifest.toml"
-sys.path.insert(0, str(REPO))
-from addon import bpy_env  # noqa: E402  (bpy-free)
 
 
 def find_blender_ext() -> Path:

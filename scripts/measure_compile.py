@@ -1,4 +1,4 @@
-"""Measure the cost of the OSL shaders in Cycles (issue 3, item 4).
+"""Measure the cost of the OSL shaders in Cycles: compile time and first-render latency.
 
 Prints, for bpy as a module (this interpreter's):
 - the compile time of each osl/*.osl with Cycles' compiler (``_cycles.osl_compile``),
@@ -9,7 +9,7 @@ Prints, for bpy as a module (this interpreter's):
   second render of the same scene with persistent data (shading only). Median of fresh
   processes.
 
-Usage: python scripts/measure_compile.py [--runs N] [--shader osl/x.osl]
+Usage: python -m scripts.measure_compile [--runs N] [--shader osl/x.osl]
 """
 from __future__ import annotations
 
@@ -21,9 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-from renders.bpy_process import run_bpy_function  # noqa: E402
+from renders.bpy_process import REPO, run_bpy_function
 
 BPY_SIDE = "scripts.measure_compile"  # this module, imported in the bpy subprocess
 

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from renders.bpy_process import REPO, bpy_version, run_bpy_function, run_bpy_functions
 from addon.shader_source import addon_version, version_string
 from addon.shader_variants import GROUP_VARIANTS
+from renders.bpy_process import REPO, bpy_version, run_bpy_function, run_bpy_functions
 
 pytestmark = [pytest.mark.slow]
 SIDE = "tests.bpy_side.addon_files"

@@ -6,8 +6,8 @@ functions run one after the other in one fresh bpy process (a start of bpy costs
 """
 import pytest
 
-from renders.bpy_process import bpy_version, run_bpy_functions
 from addon.shader_source import addon_version, version_string
+from renders.bpy_process import bpy_version, run_bpy_functions
 
 pytestmark = pytest.mark.bpy45
 MENU = bpy_version() >= (5, 0)

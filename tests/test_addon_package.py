@@ -1,10 +1,7 @@
 """The extension as a user gets it: built and validated by Blender's own tool, installed
 from the zip with package_install_files, used from Python, rendered, removed again."""
-import subprocess
-import sys
 import tomllib
 import zipfile
-from pathlib import Path
 
 import pytest
 
@@ -15,17 +12,6 @@ pytestmark = pytest.mark.bpy45
 SHIPPED = {"__init__.py", "blender_manifest.toml", "addon/cellular_noise_coordinates.osl",
            *(f"osl/{p.name}" for p in (REPO / "osl").glob("*.osl")),  # the shader and its variants
            *(f"addon/{p.name}" for p in (REPO / "addon").glob("*.py"))}
-
-
-@pytest.fixture(scope="module")
-def built_zip(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("dist")
-    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "build_extension.py"), "--output-dir", str(out)],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "Success parsing TOML" in proc.stdout  # blender_ext.py validate ran on the zip
-    [zip_path] = out.glob("cellular_noise-*.zip")
-    return zip_path
 
 
 def test_zip_ships_the_addon_and_shader_only(built_zip):

@@ -8,7 +8,6 @@ settings (which disables the extension), enable it again, quit.
 import pytest
 
 from renders.bpy_process import run_bpy
-from test_addon_package import built_zip  # noqa: F401 (a fixture: the validated zip)
 
 pytestmark = pytest.mark.bpy45
 
@@ -29,7 +28,7 @@ def _printed_at_exit(code: str, tmp_path) -> tuple[list, str]:
     return reports, (tmp_path / AFTER_REPORT).read_text(errors="replace")
 
 
-def test_reinstalled_extension_exits_silently(built_zip, tmp_path):  # noqa: F811
+def test_reinstalled_extension_exits_silently(built_zip, tmp_path):
     reports, printed = _printed_at_exit(f"ZIP = {str(built_zip)!r}\n" + r'''
 module = "bl_ext.user_default.cellular_noise"
 bpy.ops.wm.read_factory_settings(use_empty=True)

@@ -1,4 +1,4 @@
-"""make bench renders issue 10's target rows in a worker process of their own, each row
+"""make bench renders the performance targets' rows in a worker process of their own, each row
 netted against the empty shader of its own process (renders/bench/configs.in_processes):
 a render's fixed cost grows with the materials in its process (docs/performance.md)."""
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """`make bench QUICK=1` runs every configuration and prints complete tables.
 
 A tiny workload: this checks that each configuration builds and renders, that the
-tables hold a finite number in each cell and that every target and measurement of issue 10
+tables hold a finite number in each cell and that every performance target and measurement
 is printed with its ratio. It asserts no speed.
 """
 from __future__ import annotations
@@ -35,7 +35,7 @@ def _table_rows(markdown: str) -> dict[str, list[str]]:
 @pytest.mark.bpy45
 @pytest.mark.slow
 def test_quick_benchmark_renders_every_configuration():
-    proc = subprocess.run([sys.executable, str(REPO / "renders" / "benchmark.py"), "--quick"],
+    proc = subprocess.run([sys.executable, "-m", "renders.benchmark", "--quick"],
                           capture_output=True, text=True, timeout=300, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-4000:]
     rows = _table_rows(proc.stdout)
@@ -57,7 +57,7 @@ def test_quick_benchmark_renders_every_configuration():
             numbers = cells[:len(C.NEW_FEATURE_HASHES) + 1] + cells[-1].split(" / ")
             assert all(math.isfinite(float(c)) for c in numbers), line
     assert "against depth" in proc.stdout
-    targets = proc.stdout.split("Targets (issue 10), same run:\n", 1)[1]
+    targets = proc.stdout.split("Performance targets, same run:\n", 1)[1]
     for label, *_ in report.TARGETS + report.MEASUREMENTS:
         line = next((l for l in targets.splitlines() if l.startswith(f"- {label}: ")), None)
         assert line is not None, f"target {label!r} not printed"
@@ -67,7 +67,7 @@ def test_quick_benchmark_renders_every_configuration():
 
 def test_a_scenes_only_run_prints_its_tables():
     """--only naming just the scenes runs no noise worker: the report must not need one."""
-    proc = subprocess.run([sys.executable, str(REPO / "renders" / "benchmark.py"), "--quick",
+    proc = subprocess.run([sys.executable, "-m", "renders.benchmark", "--quick",
                            "--only", " scene"], capture_output=True, text=True, timeout=300,
                           cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-4000:]

@@ -22,11 +22,11 @@ import numpy as np
 import pytest
 
 from addon import vocabulary as vocab
-from tests.probe.runner import probe
 from generator import emit_osl, hashes, kernels
 from generator.reference import Settings, evaluate
-from tests.probe.encoding import SELECTOR_OSL, decode, face_attributes, layout, query_image
 from renders.bpy_process import run_bpy_function
+from tests.probe.encoding import SELECTOR_OSL, decode, face_attributes, layout, query_image
+from tests.probe.runner import probe
 
 HASHNOISE_OSL = (
     '#include "stdosl.h"\n' + emit_osl._code_constants() + "shader hash_probe(\n"

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from renders.bpy_process import REPO
 from renders import compare
+from renders.bpy_process import REPO
 from renders.catalogue import ANIMATIONS
 from renders.farm import cli, cluster as one_node
 from renders.farm.frames import frame_path, parse_frames

@@ -22,8 +22,8 @@ import pytest
 
 from addon import vocabulary as vocab
 from generator.reference import Settings, evaluate
-from tests.probe.encoding import SELECTOR_OSL, decode, face_attributes, layout, query_image
 from renders.bpy_process import run_bpy_function
+from tests.probe.encoding import SELECTOR_OSL, decode, face_attributes, layout, query_image
 
 pytestmark = [pytest.mark.bpy45, pytest.mark.slow]
 

@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -31,11 +29,10 @@ import pytest
 from addon import shader_variants as sv
 from addon import vocabulary as vocab
 from renders.bpy_process import REPO, bpy_version, run_bpy_function
-from tests.probe.cache import compare_all
-from tests.probe.runner import probe
 from tests.near_integers import near_integers
+from tests.probe.cache import compare_all
 from tests.probe.encoding import decode, layout, query_image
-from tests.probe.runner import ProbeResult
+from tests.probe.runner import ProbeResult, probe
 
 pytestmark = [pytest.mark.bpy45, pytest.mark.slow]
 
@@ -80,16 +77,6 @@ def case_queries(d: int, seed: int) -> np.ndarray:
     q = rng.uniform(-3.0, 3.0, (QUERIES, 4)).astype(np.float32)
     q[:, AXES[d]] = near_integers(rng, QUERIES, d) / np.float32(SCALE)
     return q
-
-
-@pytest.fixture(scope="module")
-def built_zip(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("dist")
-    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "build_extension.py"),
-                           "--output-dir", str(out)], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    [zip_path] = out.glob("cellular_noise-*.zip")
-    return zip_path
 
 
 def node_probe(zip_path: Path, cases: list, queries: np.ndarray) -> tuple[ProbeResult, dict]:

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from addon import vocabulary as vocab
-from tests.probe.cache import compare_all
-from tests.probe.runner import probe
 from generator.oracle import brute_force
 from generator.reference import Settings, evaluate, query_points, sanitize, search
+from tests.probe.cache import compare_all
+from tests.probe.runner import probe
 
 HASHES = [c.code for c in vocab.HASH.choices]
 

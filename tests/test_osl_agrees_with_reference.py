@@ -23,11 +23,11 @@ import pytest
 
 import generator.reference  # noqa: F401 (a broken reference fails this suite, never skips it)
 from renders.bpy_process import REPO
+from tests.near_integers import near_integers
 from tests.probe.cache import compare_all
 from tests.probe.compare import compare
 from tests.probe.encoding import settings_of
 from tests.probe.runner import SHADER_PATH, probe
-from tests.near_integers import near_integers
 
 EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
 SAMPLE_QUERIES = 200
@@ -39,15 +39,6 @@ EXHAUSTIVE_BATCH = 24          # combinations per render in the exhaustive run
 # Queries whose chosen point differs from the reference's but is equally close (see
 # tests/probe/compare.py: tie_queries) are accepted, up to this fraction of all queries.
 MAX_TIE_FRACTION = 1e-3
-
-
-def _supported(combo: dict) -> bool:
-    """Whether the reference has the combination's dimension and hash yet (1D and the
-    Blender hashes land from another branch; until then their cases are left out)."""
-    from addon import vocabulary as vocab
-    from generator.reference import SUPPORTED_DIMENSIONS, SUPPORTED_HASHES
-    return (combo.get("Dimensions", vocab.DIMENSIONS.default_code) in SUPPORTED_DIMENSIONS
-            and combo.get("Hash", vocab.HASH.default_code) in SUPPORTED_HASHES)
 
 
 def fractal_combinations() -> list:
@@ -67,7 +58,7 @@ def fractal_combinations() -> list:
     combos += [{"Dimensions": d, "Feature": 5, "Smoothness": 0.0, "Hash": h}
                for d in (1, 3) for h in (0, vocab.HASH.code("BLENDER_5"))]
     combos.append({"Dimensions": 2, "Feature": 6, "Detail": 0.0, "Normalize": 1})
-    return [c for c in combos if _supported(c)]
+    return combos
 
 
 def combinations() -> list:
@@ -102,7 +93,7 @@ def combinations() -> list:
             dims, [c.code for c in vocab.FEATURE.choices], ("BLENDER_5", "BLENDER_4")):
         combos.append({"Dimensions": dim, "Feature": feature, "Hash": vocab.HASH.code(hash_name),
                        "Metric": (dim + feature) % 4, "Exponent": 1.5, "Seed": 0})
-    return [c for c in combos if _supported(c)] + fractal_combinations()
+    return combos + fractal_combinations()
 
 
 def random_queries(n: int, seed: int = 0) -> np.ndarray:

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from addon import vocabulary as vocab
-from generator.reference import EXPONENT_RANGE, MAX_DEPTH, Settings, evaluate, sanitize
+from addon.vocabulary import EXPONENT_RANGE, MAX_DEPTH
+from generator.reference import Settings, evaluate, sanitize
 
 RNG = np.random.default_rng(2)
 V = RNG.uniform(-3, 3, (200, 3))

@@ -39,12 +39,9 @@ METRICS = [choice.code for choice in vocab.DISTANCE.choices]
 MINKOWSKI = reference.MINKOWSKI
 EUCLIDEAN_ONLY = [vocab.FEATURE.code(f) for f in vocab.EUCLIDEAN_ONLY_FEATURES]
 # Distance to Edge and N-Sphere Radius are Euclidean whatever the metric: one case each.
-# 1D is the other dimensions' templates at d = 1 (its cases join when the reference has it).
-DIMENSIONS = [c.code for c in vocab.DIMENSIONS.choices if c.code in reference.SUPPORTED_DIMENSIONS]
+DIMENSIONS = [c.code for c in vocab.DIMENSIONS.choices]
 CASES = [(d, f, m, g) for d in DIMENSIONS for f in FEATURES for m in METRICS for g in (0, 1)
          if f not in EUCLIDEAN_ONLY or m == 0]
-# Hashes the reference implements (the Blender hashes join when they land).
-HASH_CODES = [c for c in HASH_CODES if c in reference.SUPPORTED_HASHES]
 
 
 def _stratified(rng, batches: int) -> np.ndarray:

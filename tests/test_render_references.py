@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from renders.bpy_process import REPO, bpy_version, run_bpy
 from renders import compare, figure
+from renders.bpy_process import REPO, bpy_version, run_bpy
 
 VERSION = "%d.%d" % bpy_version()
 REFERENCES = REPO / "tests" / "references" / VERSION

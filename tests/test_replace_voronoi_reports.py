@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from tests import voronoi_truth as truth
 from renders.bpy_process import bpy_version, run_bpy_function
+from tests import voronoi_truth as truth
 
 pytestmark = pytest.mark.bpy45
 VERSION = 5 if bpy_version() >= (5, 0) else 4

@@ -14,12 +14,12 @@ import pytest
 
 from addon import shader_variants as sv
 from addon import vocabulary as vocab
+from generator import emit_osl
+from generator.tables import tables
 from renders.bpy_process import REPO, run_bpy_function
 from tests.probe.cache import compare_all
 from tests.probe.compare import compare
 from tests.probe.runner import probe
-from generator import emit_osl
-from generator.tables import tables
 
 
 def test_every_variant_is_written_by_the_generator():

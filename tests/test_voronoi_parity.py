@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests import voronoi_truth as truth
 from addon import vocabulary as vocab
-from tests.probe.encoding import block_origin, tile_query_index
 from renders.bpy_process import REPO, bpy_version, run_bpy_function
+from tests import voronoi_truth as truth
+from tests.probe.encoding import block_origin, tile_query_index
 
 TOL = 1e-4
 FOLD_TOL = 1e-3   # Blender's float32 Smooth F1 fold vs its float64 replay (see below)

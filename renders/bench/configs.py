@@ -40,10 +40,10 @@ def tiny_percentage(resolution: int) -> int:
 CELLULAR_INPUTS = ("Dimensions", "Feature", "Traversal", "Hash", "Grid", "MaxDepth",
                    "SplitProbability", "Detail")
 assert set(CELLULAR_INPUTS) <= set(vocab.shader_defaults())
-# What each peer offers (see issue 6): Blender's Voronoi F1/F2 in 2D-4D, MaterialX's
+# What each peer offers: Blender's Voronoi F1/F2 in 2D-4D, MaterialX's
 # mx_worleynoise2d/3d F1-F3 (float, vector2, vector3 outputs).
 BLENDER_FEATURES = (0, 1)
-# Issue 11's new features against Blender's same feature: (feature code, Detail), in 2D
+# The new features (beyond the paper's F1-F4) against Blender's same feature: (feature code, Detail), in 2D
 # and 3D, ours with PCG and with Blender 5's hash. One node each (they cost several
 # times an F1: with 4 nodes the full run would outgrow its ~15 minutes).
 NEW_FEATURES = ((5, 0), (6, 0), (7, 0), (0, 4))
@@ -95,7 +95,7 @@ def with_variants(configs: list[dict], variants: dict[str, str]) -> list[dict]:
 
 def in_processes(configs: list[dict], target_names: set) -> list[dict]:
     """The noise configurations, each with the worker process it renders in ('process': 0
-    for issue 10's target rows, 1 for the rest) and the empty shader of that process it is
+    for the performance targets' rows, 1 for the rest) and the empty shader of that process it is
     netted against ('empty'). A render's fixed cost grows with the materials in its process
     (docs/performance.md, *Earlier runs*), so the target rows and their baselines render
     among few others, with empties of their own."""
@@ -209,7 +209,7 @@ def _noise_configs() -> list[dict]:
 
 
 def new_feature_configs() -> list[dict]:
-    """Issue 11: each new feature (and F1 with Detail 4), ours with each hash beside
+    """Each new feature (and F1 with Detail 4), ours with each hash beside
     Blender's Voronoi (OSL) with the same feature, 2D and 3D."""
     out = []
     for d in NEW_FEATURE_DIMS:

@@ -6,7 +6,7 @@ import statistics
 
 from renders.bench import configs as C
 
-# Issue 10's targets: (label, numerator row, denominator row, bound, sense, quantity).
+# The performance targets: (label, numerator row, denominator row, bound, sense, quantity).
 # 'min': the ratio must reach the bound; 'max': it must not exceed it. quantity 'net' is
 # the ratio of net CPU times, 'jit' of compile + JIT per node instance.
 SPEED_TARGETS = ((3, 0, 1.5), (3, 1, 1.25), (4, 0, 2.0), (4, 1, 1.5), (2, 0, 1.0), (2, 1, 1.0))
@@ -55,7 +55,7 @@ def rows(configs: list[dict], results: dict, queries_per_node: int) -> list[dict
 
 
 def target_rows() -> set:
-    """Names of the configurations issue 10's targets compare (rendered in a process of
+    """Names of the configurations the performance targets compare (rendered in a process of
     their own: configs.in_processes)."""
     return {name for target in TARGETS for name in target[1:3]}
 
@@ -150,7 +150,7 @@ def scaling_tables(table_rows: list[dict]) -> str:
 
 
 def new_features_table(table_rows: list[dict]) -> str:
-    """Issue 11: each new feature against Blender's same feature, net ns per query, with
+    """Each new feature (beyond the paper's F1-F4) against Blender's same feature, net ns per query, with
     ours ÷ Blender's net time (below 1: ours is faster) and compile + JIT per node."""
     by_name = {r["name"]: r for r in table_rows}
     body = []
@@ -173,7 +173,7 @@ def new_features_table(table_rows: list[dict]) -> str:
     header = (["Feature"] + [f"ours {h} ns" for h in hashes] + ["Blender ns"]
               + [f"ours {h} ÷ Blender" for h in hashes]
               + ["compile+JIT s per node (" + " / ".join([*hashes, "Blender"]) + ")"])
-    return ("New features against Blender's same feature (issue 11; Blender Voronoi OSL; "
+    return ("New features against Blender's same feature (Blender Voronoi OSL; "
             f"{C.NEW_FEATURE_NODES} node each, net ns per query; ÷ = net time ratio):\n\n"
             + markdown_table(header, body))
 
