@@ -1,7 +1,7 @@
 """What scenes exist: the stills of Figure 1 and the animations the farm renders.
 
 The one list of scenes, owned by the scenes side and free of bpy, so that the command
-lines (render.py, farm.py), the figure and the tests can name scenes without Blender.
+lines (render.py, farm/cli.py), the figure and the tests can name scenes without Blender.
 ``renders/scenes.py`` builds what is listed here.
 """
 from __future__ import annotations

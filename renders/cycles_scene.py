@@ -1,7 +1,7 @@
 """The one Cycles scene set-up for running OSL (runs inside bpy).
 
 Used by the probe (tests/probe/), the add-on tests (tests/bpy_side/), the benchmark
-(renders/bench/graph.py), scripts/measure_compile.py and the showcase scenes (renders/scenes.py): Cycles on the CPU with Open
+(renders/bench/graph.py), scripts.measure_compile and the showcase scenes (renders/scenes.py): Cycles on the CPU with Open
 Shading Language, a fixed sample count without adaptive sampling or denoising, and an
 orthographic camera looking down at the XY plane.
 """
