@@ -15,7 +15,7 @@ check: venv
 	$(PY) -m generator --check
 
 package: venv
-	$(PY) scripts/build_extension.py
+	$(PY) -m scripts.build_extension
 
 # Test files run two at a time (pytest-xdist, one worker per core; a file stays in one
 # worker, which shares its bpy process among its tests): most of their time is a bpy
@@ -50,7 +50,7 @@ test-parity: venv
 	start=$$(date +%s); \
 	CELLULAR_PARITY_ALL=1 $(PY) -m pytest tests/test_voronoi_parity.py -p no:cacheprovider; s1=$$?; \
 	CELLULAR_PARITY_ALL=1 $(PY45) -m pytest tests/test_voronoi_parity.py -m bpy45 -p no:cacheprovider; s2=$$?; \
-	$(PY) tests/test_voronoi_parity.py tests/out/parity; \
+	$(PY) -m tests.test_voronoi_parity tests/out/parity; \
 	echo "wall time $$(( $$(date +%s) - start )) s"; [ $$s1 -eq 0 ] && [ $$s2 -eq 0 ]
 
 render: venv
@@ -61,7 +61,7 @@ update-references: venv
 	CELLULAR_UPDATE_REFERENCES=1 $(PY45) -m pytest tests/test_render_references.py -m bpy45
 
 bench: venv
-	$(PY) renders/benchmark.py $(if $(QUICK),--quick,) $(ARGS)
+	$(PY) -m renders.benchmark $(if $(QUICK),--quick,) $(ARGS)
 
 # Instructions, branches and simulated mispredictions per query inside OSL's execute,
 # net of the empty shader, ours and Blender's Voronoi (callgrind, one render thread):
@@ -71,7 +71,7 @@ bench-count: venv
 
 # make farm SCENE=flake FRAMES=1-48 ARGS="--partition long --time 00:20:00" (docs/farm.md)
 farm: venv
-	$(PY) renders/farm.py $(if $(SCENE),--scene $(SCENE),) $(if $(FRAMES),--frames $(FRAMES),) $(ARGS)
+	$(PY) -m renders.farm $(if $(SCENE),--scene $(SCENE),) $(if $(FRAMES),--frames $(FRAMES),) $(ARGS)
 
 clean:
 	rm -rf dist build renders/out tests/out

@@ -7,9 +7,7 @@ settings (which disables the extension), enable it again, quit.
 """
 import pytest
 
-from bpy_runner import run_bpy
-from test_addon_common import SCENE
-from test_addon_package import built_zip  # noqa: F401 (a fixture: the validated zip)
+from renders.bpy_process import run_bpy
 
 pytestmark = pytest.mark.bpy45
 
@@ -30,7 +28,7 @@ def _printed_at_exit(code: str, tmp_path) -> tuple[list, str]:
     return reports, (tmp_path / AFTER_REPORT).read_text(errors="replace")
 
 
-def test_reinstalled_extension_exits_silently(built_zip, tmp_path):  # noqa: F811
+def test_reinstalled_extension_exits_silently(built_zip, tmp_path):
     reports, printed = _printed_at_exit(f"ZIP = {str(built_zip)!r}\n" + r'''
 module = "bl_ext.user_default.cellular_noise"
 bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -47,7 +45,8 @@ report({"disabled_by_reset": disabled, "enabled_again": module in bpy.context.pr
 
 
 def test_unregister_twice_is_harmless(tmp_path):
-    reports, printed = _printed_at_exit(SCENE + r'''
+    reports, printed = _printed_at_exit(r'''
+from tests.bpy_side.common import register_addon
 addon = register_addon()
 addon.unregister()
 addon.unregister()   # what Blender's disable does after the exit hook

@@ -6,7 +6,7 @@ The bpy side is tests/bpy_side/replace_voronoi.py; its functions run in one bpy 
 """
 import pytest
 
-from bpy_runner import bpy_version, run_bpy_functions
+from renders.bpy_process import bpy_version, run_bpy_functions
 
 pytestmark = pytest.mark.bpy45
 HASH = "BLENDER_5" if bpy_version() >= (5, 0) else "BLENDER_4"
@@ -94,7 +94,7 @@ def test_converted_material_renders_as_before(facts):
 def test_operator_is_offered_only_for_a_selected_voronoi(facts):
     r = facts["poll_and_menus"]
     assert r["not_selected"] is False and r["selected"] is True
-    assert r["drawn"] == ["node.cellular_replace_voronoi"] * 2  # Node menu and context menu
+    assert r["drawn"] == ["node.cellular_noise_replace_voronoi"] * 2  # Node menu and context menu
     assert "UNDO" in r["options"]
 
 
