@@ -20,6 +20,8 @@ removes the branches that are not taken, so one file serves every setting.
 """
 from __future__ import annotations
 
+import re
+import textwrap
 from pathlib import Path
 
 import jinja2
@@ -33,6 +35,7 @@ from addon.vocabulary import COORD_LIMIT
 from .tables import DIMENSIONS, tables
 
 SOURCE_DIR = Path(__file__).resolve().parent.parent / "osl" / "src"
+LINE_WIDTH = 100  # of the emitted shaders
 
 SHADER_NAME = FULL.shader
 OSL_FILE = FULL.file
@@ -117,8 +120,8 @@ def _render(template: str, **context) -> str:
 
 
 def _source_files() -> list[str]:
-    """The templates, as the header names them (sorted: the output is deterministic)."""
-    return [f"osl/src/{p.name}" for p in sorted(SOURCE_DIR.glob("*.osl.j2"))]
+    """The templates' names (sorted: the output is deterministic)."""
+    return [p.name[:-len(".osl.j2")] for p in sorted(SOURCE_DIR.glob("*.osl.j2"))]
 
 
 def _dimension_context(d: int, core: bool = False, uniform: bool = False) -> dict:
@@ -441,21 +444,37 @@ def _shader(variant: ShaderVariant = FULL) -> str:
         value=_Lazy(lambda name: _value_code(v[name])),
         gradient_if_not_finite=_literal("float", v["DensityGradient"].if_not_finite))
 
+def _comment(text: str, width: int = LINE_WIDTH) -> str:
+    """text as // lines of at most `width` characters."""
+    return "".join(f"// {line}\n" for line in textwrap.wrap(text, width - 3, break_on_hyphens=False))
+
+
 def header(source_files, variant: ShaderVariant = FULL) -> str:
     dims = [d for d in DIMENSIONS if d in variant.dimensions]
     if variant == FULL:
-        what = "F1-F4 on a uniform or adaptive grid in 1D, 2D, 3D and 4D."
+        what = "its eight features on a uniform or adaptive grid in 1D to 4D."
     else:
         what = f"{variant.label[len('Cellular Noise '):]}: a variant of {FULL.file}."
-    return (
+    features = ", ".join(c.label for c in sorted(vocab.FEATURE.choices, key=lambda c: c.code))
+    region_dims = [d for d in dims if d in REGION_TABLE_DIMENSIONS]
+    symmetric_dims = [d for d in dims if d not in REGION_TABLE_DIMENSIONS]
+    stored = ([f"{', '.join(f'{d}D' for d in region_dims)}: every region's optimal order "
+               "(region_order_Nd)"] if region_dims else []) + (
+        [f"{', '.join(f'{d}D' for d in symmetric_dims)}: the canonical region's (order_Nd), "
+         "the others by symmetry"] if symmetric_dims else [])
+    sizes = ", ".join(f"{d}D {tables(d).n_regions} regions x {tables(d).n_neighbors} neighbors"
+                      for d in dims)
+    text = (
         "// Cellular Noise: fast and adaptive procedural cellular noise (Jonchier, Derouet-Jourdan\n"
         f"// and Salvati, JCGT 2019), {what}\n"
         "//\n"
-        "// GENERATED FILE, DO NOT EDIT. Written by `python -m generator` from\n"
-        f"// {', '.join(source_files)}.\n"
-        "// Self-contained: paste it into a Text datablock and use it in a Script node.\n"
-        f"// Tables: {', '.join(f'{d}D {tables(d).n_regions} regions x {tables(d).n_neighbors} neighbors' for d in dims)}\n"
-        "// (stored as the canonical region's order; other regions by symmetry).\n"
+        "// GENERATED FILE, DO NOT EDIT. Written by `python -m generator` (generator/emit_osl.py)\n"
+        + _comment(f"from the OSL templates osl/src/*.osl.j2 ({', '.join(source_files)}) and the data of "
+                   "addon/vocabulary.py, addon/shader_variants.py, generator/tables.py and "
+                   "generator/hashes.py: edit those, then run it.")
+        + "// Self-contained: paste it into a Text datablock and use it in a Script node.\n"
+        + (_comment(f"Features: {features}.") if variant == FULL else "")
+        + _comment(f"Tables: {sizes}; stored: {'; '.join(stored)}.")
         + ("" if variant == FULL else
            "// A variant computes fewer settings (addon/shader_variants.py) and gives the full\n"
            "// shader's outputs for those: a smaller shader is quicker to optimise and JIT.\n"
@@ -464,6 +483,7 @@ def header(source_files, variant: ShaderVariant = FULL) -> str:
               "// optimal order, one octave; no exactness rings (shader_variants.rings_unneeded).\n"
               if variant.uniform else ""))
     )
+    return text
 
 
 def generate() -> dict[str, str]:
@@ -475,8 +495,7 @@ def _variant_text(variant: ShaderVariant) -> str:
     dims = [d for d in EMIT_ORDER if d in variant.dimensions]
     hash_defs = [_hash_function(hdef) for hdef in dict.fromkeys(hashes.HASHES.values())]
     parts = [
-        header(["addon/vocabulary.py", "addon/shader_variants.py", "generator/tables.py",
-                "generator/hashes.py", "generator/emit_osl.py"], variant),
+        header(_source_files(), variant),
         '\n#include "stdosl.h"\n\n',
         _constants(),
         _code_constants(),
@@ -488,8 +507,8 @@ def _variant_text(variant: ShaderVariant) -> str:
         "#define perm(index) permutation_table[(index)]\n\n",
         "\n".join(hash_defs), "\n",
         "\n".join(_render("cell_hash.osl.j2", **_dimension_context(d)) for d in dims), "\n",
-        "// Blender 5.x's point hash (hash_int2/3/4_to_vector2/3/4 of its node_hash.h).\n",
-        "\n".join(_hash_function(hdef) for hdef in hashes.BLENDER5_HASHES.values()), "\n",
+        "\n".join(f"// Blender 5.x's point hash hash_int{n}_to_vector{n} (its node_hash.h).\n"
+                  + _hash_function(hdef) for n, hdef in hashes.BLENDER5_HASHES.items()), "\n",
         "\n".join(_render("cell_fractions.osl.j2", **_dimension_context(d)) for d in dims), "\n",
         "\n".join(_render("blender_point_color.osl.j2", **_dimension_context(d)) for d in dims), "\n",
         _render("common.osl.j2"),
@@ -500,4 +519,61 @@ def _variant_text(variant: ShaderVariant) -> str:
         parts.append(_tables_osl(d, variant.uniform))
         parts.append(_render("dimension.osl.j2", **_dimension_context(d, variant.core, variant.uniform)))
     parts.append(_shader(variant))
-    return "".join(parts)
+    text = without_uncalled_functions("".join(parts), _KEPT_UNCALLED if variant == FULL else frozenset())
+    return re.sub(r"\n{3,}", "\n\n", text)  # at most one blank line
+
+
+# The full shader keeps every canonical order table order_Nd, though 1D-3D read their
+# region_order_Nd instead: tests/test_generator_cli.py checks them against tables.py.
+_KEPT_UNCALLED = frozenset(f"order_{d}d" for d in DIMENSIONS)
+
+
+# --------------------------------------------------------------------------------------
+# what a variant does not call
+
+_DEFINITION = re.compile(r"^(?!shader\b|struct\b)\w+ (\w+)\(")
+_CALL = re.compile(r"\b(\w+)\s*\(")
+
+
+def _functions(lines: list[str]) -> dict[str, tuple[int, int]]:
+    """Function name -> (first line, end line) of its definition with the comment
+    lines right above it."""
+    spans = {}
+    for i, line in enumerate(lines):
+        match = _DEFINITION.match(line)
+        if not match:
+            continue
+        end = i
+        while not (lines[end] == "}" or (end == i and line.rstrip().endswith("}"))):
+            end += 1
+        start = i
+        while start > 0 and lines[start - 1].startswith("//"):
+            start -= 1
+        spans[match.group(1)] = (start, end + 1)
+    return spans
+
+
+def _called(text: str) -> set[str]:
+    return set(_CALL.findall(re.sub(r"//[^\n]*", "", text)))
+
+
+def without_uncalled_functions(text: str, keep: frozenset[str] = frozenset()) -> str:
+    """The shader without the functions it never calls (directly or not), but those of
+    `keep`: every variant is rendered from the same templates."""
+    lines = text.split("\n")
+    spans = _functions(lines)
+    shader = next(i for i, line in enumerate(lines) if line.startswith("shader "))
+    reached, todo = set(), _called("\n".join(lines[shader:])) | keep
+    while todo:
+        name = todo.pop()
+        if name in reached or name not in spans:
+            continue
+        reached.add(name)
+        start, end = spans[name]
+        todo |= _called("\n".join(lines[start:end]))
+    dropped = set()
+    for name, (start, end) in spans.items():
+        if name not in reached:
+            # the definition, and the blank line after it
+            dropped |= set(range(start, end + (end < len(lines) and lines[end] == "")))
+    return "\n".join(line for i, line in enumerate(lines) if i not in dropped)
