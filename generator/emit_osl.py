@@ -20,6 +20,8 @@ removes the branches that are not taken, so one file serves every setting.
 """
 from __future__ import annotations
 
+import itertools
+import math
 import re
 import textwrap
 from pathlib import Path
@@ -151,7 +153,7 @@ def _dimension_context(d: int, core: bool = False, uniform: bool = False) -> dic
         params=lambda osl_type, prefix: each(f"{osl_type} {prefix}{{a}}"),
         nested=lambda fn, fmt: _nested(fn, [fmt.replace("{a}", a) for a in axes]),
         shifted=_shifted, position_outputs=position_outputs,
-        rank_code=_weighted([(f"query.rank_{a}", d ** i) for i, a in enumerate(axes[:-1])]) or "0",
+        rank_code=_rank_code_osl(d),
         sign_bits=_weighted([(f"query.flip_{a}", 1 << i) for i, a in enumerate(axes)]),
         centre=", ".join([f"(float(cell_{a}) + 0.5) * size" for a in AXES[:min(d, 3)]]
                          + ["0.0"] * (3 - min(d, 3))),
@@ -231,10 +233,11 @@ def _tables_osl(d: int, uniform: bool = False) -> str:
         _table("int", f"order_{d}d", order)]
     if d in REGION_TABLE_DIMENSIONS:
         optimal += [
-            "// The same order for every region (the canonical row mapped by each region's\n"
-            "// symmetry), rows by rank code and sign bits (query.row): real offsets | canonical\n"
-            "// neighbor id << NEIGHBOR_ID_SHIFT | PRIMARY_FLAG. Read instead of order_Nd: no\n"
-            "// symmetry decode per visit.\n",
+            _comment("The same order for every region (the canonical row mapped by each region's "
+                     f"symmetry): {math.factorial(d)} x {1 << d} rows, by rank code (the "
+                     "permutation's index) and sign bits (query.row). Entries: real offsets | "
+                     "canonical neighbor id << NEIGHBOR_ID_SHIFT | PRIMARY_FLAG. Read instead "
+                     "of order_Nd: no symmetry decode per visit."),
             _table("int", f"region_order_{d}d", _region_rows(d))]
     title = f"// {d}D: {T.n_neighbors} neighbors, {T.n_primaries} primary, {T.n_regions} regions.\n"
     if uniform:
@@ -250,25 +253,34 @@ def _tables_osl(d: int, uniform: bool = False) -> str:
     ])
 
 
-def _rank_code_count(d: int) -> int:
-    return d ** (d - 1)
+def _rank_code(ranks) -> int:
+    """The index in 0 .. d! - 1 of the permutation `ranks` (rank per real axis; its Lehmer
+    code): axis a's digit is rank_a less the earlier axes' ranks below it, of weight
+    (d - 1 - a)!. The last digit is always 0. The shader's rank_code (_rank_code_osl)."""
+    d = len(ranks)
+    return sum((r - sum(ranks[b] < r for b in range(a))) * math.factorial(d - 1 - a)
+               for a, r in enumerate(ranks))
+
+
+def _rank_code_osl(d: int) -> str:
+    """_rank_code of the query's ranks, in OSL (comparisons are ints 0 or 1)."""
+    terms = []
+    for a, axis in enumerate(AXES[:d - 1]):
+        digit = f"query.rank_{axis}" + "".join(
+            f" - (query.rank_{b} < query.rank_{axis})" for b in AXES[:a])
+        weight = math.factorial(d - 1 - a)
+        terms.append(digit if weight == 1 else f"{weight} * ({digit})" if a else f"{weight} * {digit}")
+    return " + ".join(terms) or "0"
 
 
 def _region_rows(d: int) -> list[int]:
     """The optimal order of every region with real offsets, one row per rank code
-    (sum of rank_a * d^a over the first d - 1 axes) and sign bits; rows of codes that
-    are no permutation are zeros (never read)."""
+    (_rank_code: the permutation's index) and sign bits: d! 2^d rows, none unused."""
     T = tables(d)
     rows = []
-    for code in range(_rank_code_count(d)):
-        ranks = [(code // d ** a) % d for a in range(d - 1)]
-        ranks.append(next((r for r in range(d) if r not in ranks), -1))
-        is_permutation = sorted(ranks) == list(range(d))
+    for ranks in sorted(itertools.permutations(range(d)), key=_rank_code):
+        perm = tuple(ranks.index(k) for k in range(d))  # canonical axis k -> real axis
         for signs in range(1 << d):
-            if not is_permutation:
-                rows += [0] * T.n_neighbors
-                continue
-            perm = tuple(ranks.index(k) for k in range(d))  # canonical axis k -> real axis
             region = T.permutations.index(perm) * (1 << d) + signs
             rows += [_pack_offset(T.neighbors[n]) | (int(c) << NEIGHBOR_ID_SHIFT)
                      | (int(T.is_primary(n)) << PRIMARY_BIT)
