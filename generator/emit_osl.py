@@ -147,7 +147,7 @@ def _dimension_context(d: int, core: bool = False, uniform: bool = False) -> dic
         d=d, axes=axes, core=core, uniform=uniform,
         region_table=d in REGION_TABLE_DIMENSIONS,
         offset_bits=OFFSET_BITS, stack_bits=STACK_BITS, stack_mask=(1 << STACK_BITS) - 1,
-        n_children=1 << d, child_words=_child_words(d), nearest_init=NEAREST_INIT,
+        n_children=1 << d, child_words=_child_words(d),
         each=each,
         names=lambda prefix: each(prefix + "{a}"),
         params=lambda osl_type, prefix: each(f"{osl_type} {prefix}{{a}}"),
@@ -292,11 +292,6 @@ def _child_words(d: int) -> int:
     return max(1, (1 << d) // 8)
 
 
-
-# Initial values of a Nearest, in its fields' order.
-NEAREST_INIT = ", ".join(["BIG"] * 4 + ["-1"] * 4 + ["0"] * 16 + ["1"] + ["-1"] + ["0"] * 4
-                         + ["0.0"] * 4 + ["0.0", "0.0", "BIG", "0.0"]
-                         + ["color(0.0)", "point(0.0)", "0.0", "0.0"])
 
 
 
