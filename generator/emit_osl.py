@@ -73,22 +73,29 @@ def _nested(fn: str, items: list[str]) -> str:
     return expr
 
 
-def _table(kind: str, name: str, values, per_line: int = 12) -> str:
+def _rows(items: list[str], indent: str) -> str:
+    """items, comma-separated, filled into lines of at most LINE_WIDTH characters."""
+    lines, line = [], ""
+    for item in items:
+        if line and len(indent) + len(line) + len(item) + 3 > LINE_WIDTH:  # ", " and ","
+            lines.append(line + ",")
+            line = ""
+        line += (", " if line else "") + item
+    return "\n".join(indent + row for row in lines + [line])
+
+
+def _table(kind: str, name: str, values) -> str:
     """A table as an accessor function: OSL has no global variables, and a local array
     initialised from constants is folded into a constant by OSL's optimizer."""
     text = [str(int(v)) if kind == "int" else f"{float(v):.1f}" for v in values]
-    rows = [", ".join(text[i:i + per_line]) for i in range(0, len(text), per_line)]
-    body = ",\n        ".join(rows)
-    return (f"{kind} {name}(int i)\n{{\n    {kind} table[{len(text)}] = {{\n        {body}\n    }};\n"
-            f"    return table[i];\n}}\n")
+    return (f"{kind} {name}(int i)\n{{\n    {kind} table[{len(text)}] = {{\n"
+            f"{_rows(text, '        ')}\n    }};\n    return table[i];\n}}\n")
 
 
-def _local_table(name: str, values, per_line: int = 16) -> str:
+def _local_table(name: str, values) -> str:
     """A local int array initialised from constants (folded by OSL's optimizer)."""
     text = [str(int(v)) for v in values]
-    rows = [", ".join(text[i:i + per_line]) for i in range(0, len(text), per_line)]
-    body = ",\n        ".join(rows)
-    return f"    int {name}[{len(text)}] = {{\n        {body}\n    }};"
+    return f"    int {name}[{len(text)}] = {{\n{_rows(text, '        ')}\n    }};"
 
 
 def _pack_offset(offset) -> int:
@@ -319,7 +326,13 @@ def _parameter_declaration(name: str) -> str:
         default, help_text = _literal(osl_type, spec.default), spec.description
     # Cycles makes a Bool socket of an int with this widget.
     widget = ', string widget = "boolean"' if getattr(spec, "osl_type", None) == "bool" else ""
-    return f'    {osl_type} {name} = {default}\n        [[ string help = "{help_text}"{widget} ]],'
+    # the help as adjacent string literals (OSL joins them), in lines of LINE_WIDTH
+    lead = '        [[ string help = "'
+    chunks = textwrap.wrap(help_text, LINE_WIDTH - len(lead) - len(widget) - 6,
+                           break_on_hyphens=False, break_long_words=False)
+    assert " ".join(chunks) == help_text, help_text  # words apart by single spaces
+    literals = f'"\n{" " * (len(lead) - 1)}"'.join([c + " " for c in chunks[:-1]] + chunks[-1:])
+    return f'    {osl_type} {name} = {default}\n{lead}{literals}"{widget} ]],'
 
 
 def _menu_code(setting: "vocab.MenuSetting") -> str:
@@ -527,7 +540,7 @@ def _variant_text(variant: ShaderVariant) -> str:
         parts.append(_render("dimension.osl.j2", **_dimension_context(d, variant.core, variant.uniform)))
     parts.append(_shader(variant))
     text = without_uncalled_functions("".join(parts), _KEPT_UNCALLED if variant == FULL else frozenset())
-    return re.sub(r"\n{3,}", "\n\n", text)  # at most one blank line
+    return wrapped(re.sub(r"\n{3,}", "\n\n", text))  # at most one blank line
 
 
 # The full shader keeps every canonical order table order_Nd, though 1D-3D read their
@@ -584,3 +597,78 @@ def without_uncalled_functions(text: str, keep: frozenset[str] = frozenset()) ->
             # the definition, and the blank line after it
             dropped |= set(range(start, end + (end < len(lines) and lines[end] == "")))
     return "\n".join(line for i, line in enumerate(lines) if i not in dropped)
+
+
+# --------------------------------------------------------------------------------------
+# lines of at most LINE_WIDTH characters
+
+_BREAK_BEFORE = (" || ", " && ", " | ", " + ", " - ", " ? ", " : ")
+
+
+def _breaks(line: str) -> list[tuple[int, int, int]]:
+    """(depth, position, column of the innermost open parenthesis) where the code line
+    may break: after a comma or before a binary operator, outside string literals."""
+    found, opened, in_string = [], [], False
+    for i, ch in enumerate(line):
+        if ch == '"':
+            in_string = not in_string
+        if in_string:
+            continue
+        if ch in "([{":
+            opened.append(i)
+        elif ch in ")]}" and opened:
+            opened.pop()
+        column = opened[-1] + 1 if opened else None
+        if line.startswith(", ", i):
+            found.append((len(opened), i + 2, column))
+        elif any(line.startswith(op, i) for op in _BREAK_BEFORE):
+            found.append((len(opened), i + 1, column))
+    return found
+
+
+def _wrap_code(line: str) -> list[str]:
+    """A code line broken at its shallowest breaks that fit; continued under its innermost
+    open parenthesis (8 more spaces at the top level or when that is too deep)."""
+    indent = len(line) - len(line.lstrip())
+    lines = []
+    while len(line) > LINE_WIDTH:
+        start = len(line) - len(line.lstrip()) + 2  # not before the line's first token
+        fitting = [b for b in _breaks(line) if start < b[1] <= LINE_WIDTH]
+        if not fitting:
+            break
+        depth = min(b[0] for b in fitting)
+        _, position, column = max(b for b in fitting if b[0] == depth)
+        head, rest = line[:position].rstrip(), line[position:].lstrip()
+        if column is None or column > LINE_WIDTH // 2:
+            column = indent + 8
+        if column + len(rest) >= len(line):  # no shorter: leave it
+            break
+        lines.append(head)
+        line = " " * column + rest
+    return lines + [line]
+
+
+def _wrap_comment(line: str) -> list[str]:
+    indent = line[:len(line) - len(line.lstrip())]
+    return textwrap.wrap(line.strip()[3:], LINE_WIDTH - len(indent) - 3,
+                         initial_indent=indent + "// ", subsequent_indent=indent + "// ",
+                         break_on_hyphens=False, break_long_words=False)
+
+
+def wrapped(text: str) -> str:
+    """text with its long lines broken: comments by words, code at commas and operators;
+    a comment after code goes on its own line above it."""
+    out = []
+    for line in text.split("\n"):
+        if len(line) <= LINE_WIDTH or line.lstrip().startswith("#"):
+            out.append(line)
+            continue
+        code, sep, comment = line.partition("  // ")
+        if line.lstrip().startswith("//"):
+            out += _wrap_comment(line)
+        elif sep and '"' not in code:
+            indent = code[:len(code) - len(code.lstrip())]
+            out += _wrap_comment(f"{indent}// {comment}") + _wrap_code(code.rstrip())
+        else:
+            out += _wrap_code(line)
+    return "\n".join(out)
