@@ -628,7 +628,8 @@ def _breaks(line: str) -> list[tuple[int, int, int]]:
 
 def _wrap_code(line: str) -> list[str]:
     """A code line broken at its shallowest breaks that fit; continued under its innermost
-    open parenthesis (8 more spaces at the top level or when that is too deep)."""
+    open parenthesis (8 more spaces at the top level or when that is too deep, the same
+    indent inside a list opened above)."""
     indent = len(line) - len(line.lstrip())
     lines = []
     while len(line) > LINE_WIDTH:
@@ -639,7 +640,9 @@ def _wrap_code(line: str) -> list[str]:
         depth = min(b[0] for b in fitting)
         _, position, column = max(b for b in fitting if b[0] == depth)
         head, rest = line[:position].rstrip(), line[position:].lstrip()
-        if column is None or column > LINE_WIDTH // 2:
+        if column is None and line[position - 2:position] == ", ":
+            column = start - 2  # inside a list opened on a line above: its own indent
+        elif column is None or column > LINE_WIDTH // 2:
             column = indent + 8
         if column + len(rest) >= len(line):  # no shorter: leave it
             break
@@ -655,11 +658,33 @@ def _wrap_comment(line: str) -> list[str]:
                          break_on_hyphens=False, break_long_words=False)
 
 
+def _open_parentheses(line: str) -> int:
+    code = re.sub(r'"[^"]*"', "", line).split("//")[0]
+    return code.count("(") - code.count(")")
+
+
+def _joined_lists(lines: list[str]) -> list[str]:
+    """Each parameter or argument list on one line, up to the shader's own parameters
+    (wrapped() breaks the long ones again): the templates break them where a
+    dimension's lists are longest."""
+    out = []
+    for k, line in enumerate(lines):
+        if line.startswith("shader "):
+            return out + lines[k:]
+        previous = out[-1] if out else ""
+        if (previous.endswith(",") and not previous.lstrip().startswith("//")
+                and _open_parentheses(previous) > 0):
+            out[-1] = previous + " " + line.strip()
+        else:
+            out.append(line)
+    return out
+
+
 def wrapped(text: str) -> str:
     """text with its long lines broken: comments by words, code at commas and operators;
     a comment after code goes on its own line above it."""
     out = []
-    for line in text.split("\n"):
+    for line in _joined_lists(text.split("\n")):
         if len(line) <= LINE_WIDTH or line.lstrip().startswith("#"):
             out.append(line)
             continue
