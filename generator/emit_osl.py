@@ -47,7 +47,7 @@ OFFSET_BITS = 3  # each canonical offset coordinate + 2, in 3 bits
 NEIGHBOR_ID_SHIFT = 12  # 10 bits of neighbor id (608 < 1024)
 PRIMARY_BIT = 22        # set on primary neighbors: the loop tests their threshold
 STACK_BITS = 5          # the descent's next-child index per level (0 .. 2^d) in 5 bits
-# Dimensions whose shader holds the optimal order of every region (2D 8 x 20, 3D 72 x 116
+# Dimensions whose shader holds the optimal order of every region (2D 8 x 20, 3D 48 x 116
 # entries): no symmetry decode per visit. 4D (384 x 608) maps the canonical row instead.
 REGION_TABLE_DIMENSIONS = (1, 2, 3)
 # Order of the per-dimension code in the file: 2D first (the first occurrence of a line is
