@@ -41,9 +41,9 @@ make_venv() {  # $1 = dir, $2 = python version, $3... = pip requirements
   echo "$want" > "$dir/.stamp"
 }
 
-make_venv .venv 3.13 bpy==5.3.0 numpy==2.5.5 numba==0.68.1 pytest==9.2.0 pytest-xdist==3.8.0 openimageio==3.2.2.0 jinja2==3.1.6
+make_venv .venv 3.13 bpy==5.3.0 numpy==2.5.5 numba==0.68.1 pytest==9.2.0 pytest-xdist==3.8.0 openimageio==3.2.2.0 jinja2==3.1.6 markupsafe==3.0.4
 if [ "${SKIP_BPY45:-0}" != 1 ]; then
-  make_venv .venv-bpy45 3.11 bpy==4.5.15 numpy==1.26.4 numba==0.68.1 pytest==9.2.0 pytest-xdist==3.8.0 jinja2==3.1.6
+  make_venv .venv-bpy45 3.11 bpy==4.5.15 numpy==1.26.4 numba==0.68.1 pytest==9.2.0 pytest-xdist==3.8.0 jinja2==3.1.6 markupsafe==3.0.4
 fi
 
 # --- Slurm and munge for the farm (renders/farm.py, tests/test_farm_slurm.py) ----------
