@@ -539,13 +539,8 @@ def _variant_text(variant: ShaderVariant) -> str:
         parts.append(_tables_osl(d, variant.uniform))
         parts.append(_render("dimension.osl.j2", **_dimension_context(d, variant.core, variant.uniform)))
     parts.append(_shader(variant))
-    text = without_uncalled_functions("".join(parts), _KEPT_UNCALLED if variant == FULL else frozenset())
+    text = without_uncalled_functions("".join(parts))
     return wrapped(re.sub(r"\n{3,}", "\n\n", text))  # at most one blank line
-
-
-# The full shader keeps every canonical order table order_Nd, though 1D-3D read their
-# region_order_Nd instead: tests/test_generator_cli.py checks them against tables.py.
-_KEPT_UNCALLED = frozenset(f"order_{d}d" for d in DIMENSIONS)
 
 
 # --------------------------------------------------------------------------------------
@@ -577,13 +572,13 @@ def _called(text: str) -> set[str]:
     return set(_CALL.findall(re.sub(r"//[^\n]*", "", text)))
 
 
-def without_uncalled_functions(text: str, keep: frozenset[str] = frozenset()) -> str:
-    """The shader without the functions it never calls (directly or not), but those of
-    `keep`: every variant is rendered from the same templates."""
+def without_uncalled_functions(text: str) -> str:
+    """The shader without the functions it never calls (directly or not): every variant
+    is rendered from the same templates."""
     lines = text.split("\n")
     spans = _functions(lines)
     shader = next(i for i, line in enumerate(lines) if line.startswith("shader "))
-    reached, todo = set(), _called("\n".join(lines[shader:])) | keep
+    reached, todo = set(), _called("\n".join(lines[shader:]))
     while todo:
         name = todo.pop()
         if name in reached or name not in spans:

@@ -15,8 +15,11 @@ WRITTEN = emit_osl.generate()
 @pytest.mark.parametrize("name", sorted(WRITTEN))
 def test_every_function_is_called(name):
     text = WRITTEN[name]
-    kept = emit_osl._KEPT_UNCALLED if name == emit_osl.OSL_FILE else frozenset()
-    assert emit_osl.without_uncalled_functions(text, kept) == text
+    assert emit_osl.without_uncalled_functions(text) == text
+    # Independently of the emitter's own pruning: every name defined is called somewhere.
+    defined = re.findall(r"^(?!shader\b|struct\b)\w+ (\w+)\(", text, flags=re.M)
+    uncalled = [f for f in defined if len(re.findall(rf"\b{f}\s*\(", text)) < 2]
+    assert defined and not uncalled, uncalled
 
 
 @pytest.mark.parametrize("name", sorted(WRITTEN))

@@ -1,4 +1,5 @@
 """python -m generator: deterministic output, --check catches stale files, safe OSL."""
+import math
 import os
 import re
 import shutil
@@ -53,13 +54,20 @@ def test_osl_is_self_contained_and_never_trips_the_compiler():
 
 
 def test_tables_in_the_osl_are_the_generator_tables():
+    """The optimal order the shader reads is tables.py's: 4D's canonical order_4d, and in
+    2D and 3D the first row of region_order_Nd, the canonical region's (identity
+    permutation, positive signs), whose real offsets are the canonical ones."""
     from generator.tables import tables
     text = emit_osl.generate()[emit_osl.OSL_FILE]
     for d in (2, 3, 4):
-        body = re.search(rf"int order_{d}d\(int i\)\n\{{\n    int table\[(\d+)\] = \{{([^}}]*)\}}", text)
-        count, values = int(body.group(1)), [int(v) for v in body.group(2).replace("\n", " ").split(",")]
         T = tables(d)
-        assert count == T.n_neighbors == len(values)
+        region = d in emit_osl.REGION_TABLE_DIMENSIONS
+        name = f"region_order_{d}d" if region else f"order_{d}d"
+        body = re.search(rf"int {name}\(int i\)\n\{{\n    int table\[(\d+)\] = \{{([^}}]*)\}}", text)
+        count, values = int(body.group(1)), [int(v) for v in body.group(2).replace("\n", " ").split(",")]
+        rows = math.factorial(d) << d if region else 1
+        assert count == rows * T.n_neighbors == len(values)
+        values = values[:T.n_neighbors]
         ids = [(v >> emit_osl.NEIGHBOR_ID_SHIFT) & 1023 for v in values]
         assert ids == [int(n) for n in T.canonical_order]
         primary = [(v >> emit_osl.PRIMARY_BIT) & 1 for v in values]
