@@ -50,9 +50,6 @@ STACK_BITS = 5          # the descent's next-child index per level (0 .. 2^d) in
 # Dimensions whose shader holds the optimal order of every region (2D 8 x 20, 3D 48 x 116
 # entries): no symmetry decode per visit. 4D (384 x 608) maps the canonical row instead.
 REGION_TABLE_DIMENSIONS = (1, 2, 3)
-# Order of the per-dimension code in the file: 2D first (the first occurrence of a line is
-# 2D's, which tests/test_osl_mutants_are_detected.py mutates), 1D last.
-EMIT_ORDER = tuple(sorted(DIMENSIONS, key=lambda d: (d == 1, d)))
 
 
 def _shifted(expr: str, bits: int, left: bool = False) -> str:
@@ -512,7 +509,7 @@ def generate() -> dict[str, str]:
 
 
 def _variant_text(variant: ShaderVariant) -> str:
-    dims = [d for d in EMIT_ORDER if d in variant.dimensions]
+    dims = [d for d in sorted(DIMENSIONS) if d in variant.dimensions]
     hash_defs = [_hash_function(hdef) for hdef in dict.fromkeys(hashes.HASHES.values())]
     parts = [
         header(_source_files(), variant),
@@ -532,6 +529,7 @@ def _variant_text(variant: ShaderVariant) -> str:
         "\n".join(_render("cell_fractions.osl.j2", **_dimension_context(d)) for d in dims), "\n",
         "\n".join(_render("blender_point_color.osl.j2", **_dimension_context(d)) for d in dims), "\n",
         _render("common.osl.j2"),
+        _render("metric_axis.osl.j2"),
         _render("structs.osl.j2"),
     ]
     for d in dims:

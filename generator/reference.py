@@ -35,10 +35,10 @@ from numba import njit
 from . import kernels, metrics
 from .kernels import MAX_D, box_value, insert, point_value, splits, level_size
 from .metrics import CHEBYCHEV, EUCLIDEAN, MANHATTAN, MINKOWSKI, Metric  # noqa: F401 (re-exported)
-from .tables import DIMENSIONS, tables
+from .tables import tables
 
 from addon import vocabulary as vocab
-from addon.vocabulary import COORD_LIMIT, EXPONENT_RANGE, MAX_DEPTH  # noqa: F401 (re-exported)
+from addon.vocabulary import COORD_LIMIT
 
 F2_MINUS_F1 = vocab.FEATURE.code("F2_F1")
 SMOOTH_F1 = vocab.FEATURE.code("SMOOTH_F1")
@@ -51,9 +51,6 @@ BLENDER_HASHES = tuple(c.code for c in vocab.HASH.choices if c.identifier.starts
 # Blender's Distance to Edge ignores a point this close to the nearest (squared, cells).
 BLENDER_EDGE_SEPARATION = 1e-4
 ADAPTIVE = vocab.GRID.code("ADAPTIVE")
-# What the reference implements (tests filter their cases by these while a branch lacks one)
-SUPPORTED_DIMENSIONS = tuple(c.code for c in vocab.DIMENSIONS.choices if c.code in DIMENSIONS)
-SUPPORTED_HASHES = tuple(c.code for c in vocab.HASH.choices)
 WORLEY = vocab.TRAVERSAL.code("WORLEY")
 
 # The search context (ctx, int64) and accumulators (acc, float64) of one query, indices:

@@ -42,7 +42,7 @@ MUTANTS = {
     "n-sphere point": ("radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0)",
                        "radius = sqrt(is_p1 ? nearest.value_0 : nearest.value_1)"),
 }
-SECTION_2D = "// ---- 2D tables"  # where the 2D code starts (1D's comes first)
+SECTION_2D = "// ---- 2D tables"  # where the 2D code starts (after 1D's)
 # 2D, every feature and grid, Worley's order, Manhattan, octaves, and a finely split
 # adaptive grid for Smooth F1
 COMBINATIONS = ([{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(8) for g in (0, 1)]
