@@ -8,8 +8,8 @@ import dataclasses
 import re
 
 from addon import vocabulary as vocab
-from bpy_runner import run_bpy_function
 from generator import emit_osl, hashes, kernels
+from renders.bpy_process import run_bpy_function
 
 
 def _toy(d: int) -> hashes.HashDef:
