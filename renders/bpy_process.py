@@ -105,6 +105,13 @@ def run_bpy_functions(calls: list[tuple[str, dict]], **options) -> list:
     return results
 
 
+def run_bpy_module(module: str, names: tuple[str, ...], **options) -> dict:
+    """``run_bpy_functions`` of the functions ``names`` of one module, which take no
+    arguments: name -> result."""
+    return dict(zip(names, run_bpy_functions([(f"{module}:{name}", {}) for name in names],
+                                             **options)))
+
+
 def bpy_version() -> tuple[int, int]:
     """The major.minor of the bpy this interpreter would import, without importing it."""
     bpy_dir = bpy_env.bpy_package_dir()

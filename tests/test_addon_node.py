@@ -7,7 +7,7 @@ functions run one after the other in one fresh bpy process (a start of bpy costs
 import pytest
 
 from addon.shader_source import addon_version, version_string
-from renders.bpy_process import bpy_version, run_bpy_functions
+from renders.bpy_process import bpy_version, run_bpy_module
 
 pytestmark = pytest.mark.bpy45
 MENU = bpy_version() >= (5, 0)
@@ -28,8 +28,7 @@ FUNCTIONS = ("register_unregister_three_times", "new_node_sockets", "settings_ro
 
 @pytest.fixture(scope="module")
 def facts() -> dict:
-    results = run_bpy_functions([(f"tests.bpy_side.addon_node:{name}", {}) for name in FUNCTIONS], timeout=600)
-    return dict(zip(FUNCTIONS, results))
+    return run_bpy_module("tests.bpy_side.addon_node", FUNCTIONS, timeout=600)
 
 
 def test_new_node_is_a_group_with_voronoi_like_sockets(facts):

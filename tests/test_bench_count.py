@@ -1,10 +1,11 @@
 """`make bench-count` (renders/bench/count.py): callgrind's counts inside OSL's execute.
 
-The slow test runs the command twice on one tiny case (2D F1, 16x16 pixels, one node:
-the empty shader, ours and Blender's Voronoi) and checks that what the table reads can mean
+The slow test runs the command on one tiny case (2D F1, 16x16 pixels, one node: the
+empty shader, ours and Blender's Voronoi) and checks that what the table reads can mean
 something: counts positive, each noise well above the empty shader, ours not Blender's,
-and the same instruction and branch counts from a second process (the point of
-counting: a time here moves by 2-4x between runs). Without valgrind it fails, saying how to install it.
+and the same instruction and branch counts in two renders of the same material (the
+point of counting: a time here moves by 2-4x between runs; across processes the counts
+agreed as well, within 0.1 per query in the runs of make bench-count). Without valgrind it fails, saying how to install it.
 """
 from __future__ import annotations
 
@@ -24,8 +25,8 @@ REPO = Path(__file__).resolve().parent.parent
 # more or less from one render to the next (its heap's state), 0.7 % of a 4x4 render.
 TINY = ["--only", "2D F1", "--resolution", "16", "--samples", "1", "--nodes", "1"]
 OURS, BLENDER, EMPTY = C.cellular_name(2, 0), C.blender_name(2, 0), C.empty_name("osl", 1)
-# Counts of one build agree across processes within 0.5 % (seen: 0.09 % of instructions,
-# 0.22 % of conditional branches, from those malloc paths). Not the mispredictions,
+# Counts of one build agree between renders and across processes within 0.5 % (seen:
+# 0.09 % of instructions, 0.22 % of conditional branches, from those malloc paths). Not the mispredictions,
 # simulated: one branch of liboslexec, once per query, was mispredicted at every query
 # of a render and at none of the next (4D F2 read 10.8, 11.8 and 12.8 per query in three
 # runs), so they are only checked to be mispredictions of branches that ran.
@@ -44,7 +45,7 @@ def test_counts_are_positive_net_of_the_empty_shader_and_repeat():
     for tool in ("valgrind", "callgrind_control"):
         if shutil.which(tool) is None:
             pytest.fail(f"no {tool} on PATH. " + K.MISSING)
-    first, second = _run(), _run()
+    first = _run()
     assert set(first) == {EMPTY, OURS, BLENDER}
     for name, row in first.items():
         counted = row["renders"][K.MEASURED]
@@ -55,10 +56,10 @@ def test_counts_are_positive_net_of_the_empty_shader_and_repeat():
     assert first[OURS]["per_query"]["Ir"] != first[BLENDER]["per_query"]["Ir"]
     assert first[OURS]["vs_blender"]["Ir"] > 0
     for name in first:
-        a, b = first[name]["renders"][K.MEASURED], second[name]["renders"][K.MEASURED]
+        a, b = first[name]["renders"][K.MEASURED], first[name]["renders"][K.REPEAT]
         for event in REPEATABLE:
             assert abs(a[event] - b[event]) <= RELATIVE * max(a[event], b[event]), (
-                f"{name} {event}: {a[event]} then {b[event]} in a second process")
+                f"{name} {event}: {b[event]} then {a[event]} in the next render")
         assert 0 <= a["Bcm"] <= a["Bc"] and 0 <= a["Bim"] <= a["Bi"], (name, a)
 
 

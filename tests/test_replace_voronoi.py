@@ -6,7 +6,7 @@ The bpy side is tests/bpy_side/replace_voronoi.py; its functions run in one bpy 
 """
 import pytest
 
-from renders.bpy_process import bpy_version, run_bpy_functions
+from renders.bpy_process import bpy_version, run_bpy_module
 
 pytestmark = pytest.mark.bpy45
 HASH = "BLENDER_5" if bpy_version() >= (5, 0) else "BLENDER_4"
@@ -17,8 +17,7 @@ FUNCTIONS = ("convert_with_operator", "poll_and_menus", "undo_restores_voronoi",
 
 @pytest.fixture(scope="module")
 def facts() -> dict:
-    results = run_bpy_functions([(f"{SIDE}:{name}", {}) for name in FUNCTIONS], timeout=600)
-    return dict(zip(FUNCTIONS, results))
+    return run_bpy_module(SIDE, FUNCTIONS, timeout=600)
 
 
 def test_operator_converts_the_selected_voronoi_and_says_so(facts):

@@ -7,7 +7,7 @@ The bpy side is tests/bpy_side/replace_voronoi_files.py; its functions run in on
 """
 import pytest
 
-from renders.bpy_process import run_bpy_functions
+from renders.bpy_process import run_bpy_module
 
 pytestmark = pytest.mark.bpy45
 SIDE = "tests.bpy_side.replace_voronoi_files"
@@ -18,8 +18,7 @@ PARTS = 4 + 4 * 4  # the fallback's inner groups: per dimension, and per dimensi
 
 @pytest.fixture(scope="module")
 def facts() -> dict:
-    results = run_bpy_functions([(f"{SIDE}:{name}", {}) for name in FUNCTIONS], timeout=600)
-    return dict(zip(FUNCTIONS, results))
+    return run_bpy_module(SIDE, FUNCTIONS, timeout=600)
 
 
 def test_a_linked_tree_is_refused_naming_the_library(facts):
