@@ -21,10 +21,13 @@ package: venv
 # worker, which shares its bpy process among its tests): most of their time is a bpy
 # process starting, compiling shaders and rendering small images on one core.
 XDIST := -n auto --dist loadfile
+# The second pass's tests: a -m of its own replaces pytest.ini's, so it repeats its
+# exclusions (EEVEE's tests have their own target).
+BPY45_TESTS := bpy45 and not exhaustive and not eevee
 
 test: venv check package
 	$(PY) -m pytest tests $(XDIST)
-	$(PY45) -m pytest tests -m bpy45 $(XDIST)
+	$(PY45) -m pytest tests -m "$(BPY45_TESTS)" $(XDIST)
 
 # The fallback of engines without OSL in EEVEE (Mesa's software OpenGL here): a few
 # minutes per Blender version, seconds per render. .ci/run runs it after make test.
