@@ -34,7 +34,7 @@ from numba import njit
 
 from . import kernels, metrics
 from .kernels import MAX_D, box_value, insert, point_value, splits, level_size
-from .metrics import CHEBYCHEV, EUCLIDEAN, MANHATTAN, MINKOWSKI, Metric  # noqa: F401 (re-exported)
+from .metrics import EUCLIDEAN, MANHATTAN, Metric
 from .tables import tables
 
 from addon import vocabulary as vocab

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 import generator.kernels as kernels
+import generator.metrics as metrics
 import generator.reference as reference
 from addon import vocabulary as vocab
 from generator.oracle import brute_force, brute_force_feature
@@ -36,7 +37,7 @@ RESULTS = Path(__file__).resolve().parent / "out" / "exhaustive"
 HASH_CODES = [choice.code for choice in vocab.HASH.choices]
 FEATURES = [choice.code for choice in vocab.FEATURE.choices]
 METRICS = [choice.code for choice in vocab.DISTANCE.choices]
-MINKOWSKI = reference.MINKOWSKI
+MINKOWSKI = metrics.MINKOWSKI
 EUCLIDEAN_ONLY = [vocab.FEATURE.code(f) for f in vocab.EUCLIDEAN_ONLY_FEATURES]
 # Distance to Edge and N-Sphere Radius are Euclidean whatever the metric: one case each.
 DIMENSIONS = [c.code for c in vocab.DIMENSIONS.choices]
@@ -133,7 +134,7 @@ def wrong_features(found: dict, truth: dict) -> tuple[np.ndarray, float]:
 def _check(s, q):
     """Both traversals equal brute force at q: (wrong count, worst distance error)."""
     truth = brute_force(q, s)[0]
-    metric = reference.Metric(s.metric, s.exponent)
+    metric = metrics.Metric(s.metric, s.exponent)
     two_pass = s.feature in reference.TWO_PASS_FEATURES
     feature_truth = brute_force_feature(q, s) if two_pass else None
     wrong, worst, message = 0, 0.0, ""

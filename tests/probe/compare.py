@@ -49,7 +49,7 @@ def differs(a: np.ndarray, b: np.ndarray, tolerance: float, relative: bool) -> n
 
 def metric_distance(diff: np.ndarray, settings) -> np.ndarray:
     """Distance of difference vectors (n, d) in the (sanitised) metric of ``settings``."""
-    from generator.reference import Metric
+    from generator.metrics import Metric
     metric = Metric(settings.metric, settings.exponent)
     return metric.distance(metric.value(diff))
 
@@ -109,7 +109,8 @@ EXACT_OUTPUTS = ("Position", "OutW", "Color", "Random")
 def compare(values: dict, settings: dict, ref: dict | None = None) -> Comparison:
     """Compare one combination's probe values with the reference (or with ``ref``)."""
     ref = reference_outputs(values, settings) if ref is None else ref
-    from generator.reference import MINKOWSKI, SMOOTH_F1, sanitize
+    from generator.metrics import MINKOWSKI
+    from generator.reference import SMOOTH_F1, sanitize
     s = sanitize(reference_settings(settings))
     tolerance = ROUNDING_TOLERANCE
     smooth = s.feature == SMOOTH_F1 and s.smoothness > 0.0
