@@ -190,7 +190,7 @@ def _hash_function(hdef: hashes.HashDef) -> str:
 def _hash_call(hdef: hashes.HashDef, d: int, outs: list[str]) -> str:
     """The call of a hash on a cell's d coordinates and the key extra: a hash with d + 1
     inputs takes (cells, extra); one with d folds extra into the last coordinate by xor
-    (PCG4D in 4D), as hashes.cell_hash and the kernels' dispatch do."""
+    (PCG4D in 4D), as the kernels' dispatch does."""
     cells = [f"cell_{a}" for a in AXES[:d]]
     if len(hdef.inputs) == d:
         cells[-1] += " ^ extra"

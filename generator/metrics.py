@@ -13,7 +13,7 @@ for Euclidean, the sum of |x|^p for Minkowski, the distance itself for the other
 - ``from_chebychev``: a lower bound on the value of points at a Chebychev distance;
 - ``exponent``: the metric's p.
 Adding a metric takes a choice in vocabulary.DISTANCE and its branches here (in Python;
-the shader's are emit_osl's).
+the shader's are in osl/src/metric_axis.osl.j2 and metric.osl.j2).
 
 The compiled functions take P, any tuple with the fields metric (the code), p (the
 Minkowski exponent) and d (the dimensions): kernels.Params, or ``Metric``'s.
