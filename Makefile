@@ -3,7 +3,7 @@ PY   := .venv/bin/python
 PY45 := .venv-bpy45/bin/python
 ARGS ?=
 
-.PHONY: venv generate check package test test-eevee test-exhaustive render update-references bench bench-count farm clean
+.PHONY: venv generate check package test test-eevee test-slurm test-exhaustive render update-references bench bench-count farm clean
 
 venv:
 	@bash scripts/setup_env.sh
@@ -22,8 +22,8 @@ package: venv
 # process starting, compiling shaders and rendering small images on one core.
 XDIST := -n auto --dist loadfile
 # The second pass's tests: a -m of its own replaces pytest.ini's, so it repeats its
-# exclusions (EEVEE's tests have their own target).
-BPY45_TESTS := bpy45 and not exhaustive and not eevee
+# exclusions (the EEVEE and Slurm tests have targets of their own).
+BPY45_TESTS := bpy45 and not exhaustive and not eevee and not slurm
 
 test: venv check package
 	$(PY) -m pytest tests $(XDIST)
@@ -34,6 +34,11 @@ test: venv check package
 test-eevee: venv package
 	$(PY) -m pytest tests/test_fallback_without_osl.py -m eevee
 	$(PY45) -m pytest tests/test_fallback_without_osl.py -m eevee
+
+# The farm through a real one-node Slurm cluster against the local pool (root, Debian's
+# slurm-wlm and munge, which setup_env.sh installs): two minutes. .ci/run runs it.
+test-slurm: venv
+	CELLULAR_REQUIRE_SLURM=1 $(PY) -m pytest tests/test_farm_slurm.py -m slurm
 
 # The exactness tests of make test with 10^5 queries per case (10^4 per OSL combination);
 # prints the README table from tests/out/exhaustive/. CELLULAR_EXHAUSTIVE_QUERIES=N sizes it.

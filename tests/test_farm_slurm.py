@@ -4,7 +4,8 @@ slurmctld, slurmd on loopback, from a temporary folder), against the local pool.
 Four frames of each animation are rendered small by the local pool and by Slurm (one
 job array per pass); the first attempt at one flake frame is killed in mid-render and
 must be re-run. Where a cluster cannot run (packages missing, not root) the tests are
-skipped with the reason. Run alone with ``.venv/bin/python -m pytest -m slurm``.
+skipped with the reason, or fail with it under ``make test-slurm``, which runs them
+(``CELLULAR_REQUIRE_SLURM=1``: CI does not count a skip as a pass).
 Per-frame times of both engines are written to tests/out/farm/timings.json.
 """
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
 import statistics
 import time
 from pathlib import Path
@@ -49,7 +51,10 @@ def runs(tmp_path_factory) -> dict:
     """Every render of this module, with the cluster up only while Slurm renders."""
     reason = one_node.why_unavailable()
     if reason:
-        pytest.skip(f"no one-node Slurm cluster here: {reason}")
+        message = f"no one-node Slurm cluster here: {reason}"
+        if os.environ.get("CELLULAR_REQUIRE_SLURM") == "1":
+            pytest.fail(message + " (make test-slurm needs one)")
+        pytest.skip(message)
     folder = tmp_path_factory.mktemp("farm")
     results = {}
     with pytest.MonkeyPatch.context() as patch:

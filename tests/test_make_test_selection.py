@@ -1,6 +1,7 @@
-"""make test's second pass (bpy 4.5) selects its tests with a marker expression of its own,
-which replaces pytest.ini's: it must still leave out what has a target of its own (the
-EEVEE tests ran twice, four minutes in make test, while it said only `-m bpy45`)."""
+"""make test leaves out what has a target of its own (EEVEE, Slurm, the exhaustive runs),
+and CI runs those targets. make test's second pass (bpy 4.5) selects its tests with a
+marker expression of its own, which replaces pytest.ini's: it must still leave them out
+(the EEVEE tests ran twice, four minutes in make test, while it said only `-m bpy45`)."""
 from __future__ import annotations
 
 import re
@@ -23,6 +24,17 @@ def test_the_bpy45_pass_leaves_out_eevee_and_exhaustive_tests():
     expression = re.search(r"^BPY45_TESTS := (.+)$", makefile, flags=re.M).group(1)
     assert '-m "$(BPY45_TESTS)"' in makefile
     assert _collected(expression), "the bpy45 pass selects nothing"
-    assert _collected(f"({expression}) and (eevee or exhaustive)") == []
+    assert _collected(f"({expression}) and (eevee or exhaustive or slurm)") == []
     # the check can fail: the marks it excludes do occur among the bpy45 tests
     assert _collected("bpy45 and (eevee or exhaustive)")
+
+
+def test_the_first_pass_leaves_out_the_own_targets_tests_and_ci_runs_them():
+    ini = (REPO / "pytest.ini").read_text()
+    expression = re.search(r'^addopts = .*-m "([^"]+)"', ini, flags=re.M).group(1)
+    assert _collected(expression), "the first pass selects nothing"
+    for mark, target in (("eevee", "test-eevee"), ("slurm", "test-slurm")):
+        assert _collected(mark), f"no {mark} test: the check below proves nothing"
+        assert _collected(f"({expression}) and {mark}") == [], f"make test runs the {mark} tests"
+        assert re.search(rf"^make {target}$", (REPO / ".ci" / "run").read_text(), flags=re.M), (
+            f".ci/run does not run make {target}")
