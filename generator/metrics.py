@@ -11,7 +11,9 @@ for Euclidean, the sum of |x|^p for Minkowski, the distance itself for the other
   axes added from the last to the first, so that a partial value over the last axes never
   exceeds the whole (the ring and oracle searches prune on it);
 - ``from_chebychev``: a lower bound on the value of points at a Chebychev distance;
-- ``exponent``: the metric's p.
+- ``exponent``: the metric's p;
+- ``box_tests_neighbors``: whether the optimal order also box-tests the neighbors between
+  its primary ones (p <= BOX_TEST_EXPONENT).
 Adding a metric takes a choice in vocabulary.DISTANCE and its branches here (in Python;
 the shader's are in osl/src/metric_axis.osl.j2 and metric.osl.j2).
 
@@ -35,6 +37,19 @@ EUCLIDEAN, MANHATTAN, CHEBYCHEV, MINKOWSKI = (vocab.DISTANCE.code(name) for name
 def exponent(metric: int, p: float) -> float:
     """p of the metric: the distance of (x, .., x) on d axes is x d^(1/p)."""
     return {EUCLIDEAN: 2.0, MANHATTAN: 1.0, CHEBYCHEV: math.inf}.get(metric, float(p))
+
+
+# The optimal order's primary thresholds bound every metric by the Chebychev distance,
+# which for small p is loose away from the axes: the ball is a star (Manhattan: an
+# octahedron), so most cells of the radius-2 neighborhood are farther than F_n while the
+# walk goes on (3D F1, Minkowski 0.5: 87 cells visited per query, 21 boxes nearer than
+# F1). Up to this exponent the walk box-tests every neighbor, as Worley's order does.
+BOX_TEST_EXPONENT = 1.5
+
+
+@njit(cache=True)
+def box_tests_neighbors(P):
+    return P.metric == MANHATTAN or (P.metric == MINKOWSKI and P.p <= BOX_TEST_EXPONENT)
 
 
 @njit(cache=True)

@@ -358,6 +358,13 @@ def _search_one(P, q, worley, exact, T, B, S):
                 t = abs(o) - 0.5 + (a[k] if o < 0 else -a[k])
                 if best[P.n - 1] <= metrics.from_chebychev(P, t * size):
                     break
+            elif metrics.box_tests_neighbors(P):  # skip a neighbor no nearer than F_n
+                gap = 0.0
+                for k in range(d):
+                    g = metrics.axis_gap(u[perm[k]], signs[perm[k]] * neighbors[nid, k], 1.0)
+                    gap = metrics.add_axis(P, gap, g * size)
+                if best[P.n - 1] <= gap:
+                    continue
             for k in range(d):  # canonical offset to real: r[perm[k]] = s * o[k]
                 x[perm[k]] = cell[perm[k]] + signs[perm[k]] * neighbors[nid, k]
             _visit_neighbor(P, q, x, level, depth_orders[nid], frame, B, path,
@@ -392,8 +399,9 @@ def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child,
     """Level-0 cells cell + o with max |o_k| = r, in the OSL's order (axis 0 fastest),
     visited when their box is nearer than F_n (partial[0] is its box value). The offsets are enumerated axis by axis
     from the last, skipping a whole block once the value of its gaps on the axes chosen
-    so far reaches F_n (box_value sums in the same order, and F_n only shrinks, so this
-    skips only cells the OSL skips too). inner_visited: the query's leaf is level 0, so
+    so far reaches F_n, and the rest of an axis once that happens on its positive side
+    (box_value sums in the same order, and F_n only shrinks, so this skips only cells
+    whose boxes are no nearer than F_n, as the OSL's next_ring_cell does). inner_visited: the query's leaf is level 0, so
     its radius-2 neighborhood (without the corners) was visited already."""
     d = P.d
     best = B[0]
@@ -412,6 +420,8 @@ def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child,
         x[k] = cell[k] + o[k]
         partial[k] = metrics.box_axis(P, partial[k + 1], q, x, k, 1.0)
         if partial[k] >= best[P.n - 1]:
+            if o[k] > 0:
+                o[k] = r  # the gap only grows from here on: this axis is done
             continue
         if k > 0:
             k -= 1

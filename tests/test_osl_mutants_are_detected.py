@@ -26,6 +26,10 @@ MUTANTS = {
     "worley ring 2": ("<= query.ring2_gap) {", "<= 4.0 * query.ring2_gap) {"),
     # the rings entered only when F_n exceeds the bound of everything outside (too high)
     "ring entry": ("query.outside = min(", "query.outside = 4.0 * min("),
+    # a ring's axis given up once a cell's gap reaches F_n on its negative side too (where
+    # the gaps still shrink toward the query)
+    "ring axis cut": ("                if (walk.ring_x > 0)\n                    walk.ring_x = walk.ring;",
+                      "                if (walk.ring_x > -walk.ring - 1)\n                    walk.ring_x = walk.ring;"),
     # the query's region: which row of the per-region order it reads
     "region row": ("query.row = (rank_code * 4 + query.flip_x + 2 * query.flip_y)",
                    "query.row = (rank_code * 4 + query.flip_y + 2 * query.flip_x)"),
@@ -43,12 +47,14 @@ MUTANTS = {
                        "radius = sqrt(is_p1 ? nearest.value_0 : nearest.value_1)"),
 }
 SECTION_2D = "// ---- 2D tables"  # where the 2D code starts (after 1D's)
-# 2D, every feature and grid, Worley's order, Manhattan, octaves, and a finely split
+# 2D, every feature and grid, Worley's order, Manhattan, Minkowski, octaves, and a finely split
 # adaptive grid for Smooth F1
 COMBINATIONS = ([{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(8) for g in (0, 1)]
                 + [{"Dimensions": 2, "Feature": f, "Traversal": 1} for f in (0, 3)]
                 # Manhattan F3, F4: points the rings find (not under Euclidean in 2D)
                 + [{"Dimensions": 2, "Feature": f, "Metric": 1, "Grid": g} for f in (2, 3) for g in (0, 1)]
+                # Minkowski 0.5, whose star-shaped ball sends most queries into the rings
+                + [{"Dimensions": 2, "Feature": f, "Metric": 3, "Exponent": 0.5} for f in (0, 3)]
                 + [{"Dimensions": 2, "Feature": f, "Detail": 2.5} for f in (0, 6)]
                 + [{"Dimensions": 2, "Feature": 5, "Grid": 1, "MaxDepth": 3,
                     "SplitProbability": 0.7, "Scale": 1.0}])
