@@ -37,8 +37,8 @@ JIT_COPIES = 3
 def tiny_percentage(resolution: int) -> int:
     return min(100, -(-TINY_PIXELS * 100 // resolution))
 # The shader settings the configurations vary: inputs of the benchmark's node group.
-CELLULAR_INPUTS = ("Dimensions", "Feature", "Traversal", "Hash", "Grid", "MaxDepth",
-                   "SplitProbability", "Detail")
+CELLULAR_INPUTS = ("Dimensions", "Feature", "Metric", "Exponent", "Traversal", "Hash", "Grid",
+                   "MaxDepth", "SplitProbability", "Detail")
 assert set(CELLULAR_INPUTS) <= set(vocab.shader_defaults())
 # What each peer offers: Blender's Voronoi F1/F2 in 2D-4D, MaterialX's
 # mx_worleynoise2d/3d F1-F3 (float, vector2, vector3 outputs).
@@ -116,17 +116,27 @@ def in_processes(configs: list[dict], target_names: set) -> list[dict]:
     return out
 
 
+def metric_label(metric: str = "EUCLIDEAN", exponent: float | None = None) -> str:
+    """'' for Euclidean (the rows that name no metric), else ' Manhattan', ' Minkowski 0.5'."""
+    if metric == "EUCLIDEAN":
+        return ""
+    return f" {vocab.DISTANCE.choice(metric).label}" + (f" {exponent:g}" if exponent else "")
+
+
 def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
-                  depth: int = 0, detail: float = 0, core: bool = False) -> str:
+                  depth: int = 0, detail: float = 0, core: bool = False,
+                  metric: str = "EUCLIDEAN", exponent: float | None = None) -> str:
     grid = f" adaptive depth {depth}" if depth else ""
-    return (f"Cellular {dims}D {feature_label(feature, detail)} {traversal}{grid} {hash_}"
-            + (" (core variant)" if core else ""))
+    return (f"Cellular {dims}D {feature_label(feature, detail)}{metric_label(metric, exponent)}"
+            f" {traversal}{grid} {hash_}" + (" (core variant)" if core else ""))
 
 
 def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
-             depth: int = 0, detail: float = 0, core: bool = False) -> dict:
+             depth: int = 0, detail: float = 0, core: bool = False,
+             metric: str = "EUCLIDEAN", exponent: float | None = None) -> dict:
     """`core`: run the core variant even where a node would run the uniform one (the
-    variant Worley's order runs: optimal ÷ Worley compares orders, not variants)."""
+    variant Worley's order runs: optimal ÷ Worley compares orders, not variants).
+    `metric`, `exponent`: addon/vocabulary.py's DISTANCE identifier, Minkowski's exponent."""
     inputs = {"Dimensions": dims, "Feature": feature, "Traversal": TRAVERSALS[traversal],
               "Hash": HASHES[hash_],
               "Grid": vocab.GRID.code("ADAPTIVE" if depth else "UNIFORM")}
@@ -134,19 +144,47 @@ def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "
         inputs.update(MaxDepth=depth, SplitProbability=0.5)
     if detail:
         inputs.update(Detail=detail)
-    return dict(name=cellular_name(dims, feature, traversal, hash_, depth, detail, core),
+    if metric != "EUCLIDEAN":
+        inputs.update(Metric=vocab.DISTANCE.code(metric))
+        if exponent:
+            inputs.update(Exponent=exponent)
+    return dict(name=cellular_name(dims, feature, traversal, hash_, depth, detail, core, metric,
+                                   exponent),
                 kind="cellular", system="osl", dims=dims, feature=feature, traversal=traversal,
                 hash=hash_, depth=depth, detail=detail, output=output_of(feature), inputs=inputs,
+                metric=metric, exponent=exponent,
                 **({"shader_variant": "core"} if core else {}))
 
 
-def blender_name(dims: int, feature: int, system: str = "osl", detail: float = 0) -> str:
-    return f"Blender Voronoi {dims}D {feature_label(feature, detail)} ({system.upper()})"
+def blender_name(dims: int, feature: int, system: str = "osl", detail: float = 0,
+                 metric: str = "EUCLIDEAN", exponent: float | None = None) -> str:
+    return (f"Blender Voronoi {dims}D {feature_label(feature, detail)}"
+            f"{metric_label(metric, exponent)} ({system.upper()})")
 
 
-def blender(dims: int, feature: int, system: str, detail: float = 0) -> dict:
-    return dict(name=blender_name(dims, feature, system, detail), kind="blender", system=system,
-                dims=dims, feature=feature, detail=detail, output=output_of(feature))
+def blender(dims: int, feature: int, system: str, detail: float = 0,
+            metric: str = "EUCLIDEAN", exponent: float | None = None) -> dict:
+    return dict(name=blender_name(dims, feature, system, detail, metric, exponent),
+                kind="blender", system=system, dims=dims, feature=feature, detail=detail,
+                output=output_of(feature), metric=metric, exponent=exponent)
+
+
+# The other metrics Blender's Voronoi has, (DISTANCE identifier, Minkowski exponent): the
+# rows of the metric table, F1 ours (optimal order, uniform grid, PCG) beside Blender's
+# with the same metric. Blender's 3^d window is inexact for Manhattan and Minkowski
+# (docs/performance.md), ours exact.
+METRIC_CASES = (("MANHATTAN", None), ("CHEBYCHEV", None), ("MINKOWSKI", 0.5), ("MINKOWSKI", 1.5))
+METRIC_DIMS = (2, 3, 4)
+
+
+def metric_configs(nodes: int = 1) -> list[dict]:
+    """F1 under each metric of METRIC_CASES, ours and Blender's Voronoi (OSL), 2D-4D."""
+    out = []
+    for d in METRIC_DIMS:
+        for metric, exponent in METRIC_CASES:
+            out += [cellular(d, 0, metric=metric, exponent=exponent),
+                    blender(d, 0, "osl", metric=metric, exponent=exponent)]
+    return [dict(c, nodes=nodes) for c in out]
 
 
 def materialx(dims: int, feature: int) -> dict:

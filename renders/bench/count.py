@@ -44,10 +44,14 @@ EVENTS = ("Ir", "Bc", "Bcm", "Bi", "Bim")
 EVENT_NAMES = {"Ir": "instructions", "Bc": "conditional branches",
                "Bcm": "conditional mispredicted", "Bi": "indirect branches",
                "Bim": "indirect mispredicted"}
-# (dimensions, feature) of the speed table's cases, Euclidean, uniform grid, optimal
-# order, PCG (configs.cellular's defaults) against Blender's Voronoi under OSL.
-CASES = ((2, 0), (2, 1), (3, 0), (3, 1), (4, 0), (4, 1))
-QUICK_CASES = ((2, 0), (3, 0))
+# (dimensions, feature, metric, exponent) of the speed table's cases, Euclidean, uniform
+# grid, optimal order, PCG (configs.cellular's defaults) against Blender's Voronoi under
+# OSL; --metrics adds F1 under the metric table's other metrics (configs.METRIC_CASES).
+CASES = tuple((d, f, "EUCLIDEAN", None)
+              for d, f in ((2, 0), (2, 1), (3, 0), (3, 1), (4, 0), (4, 1)))
+QUICK_CASES = ((2, 0, "EUCLIDEAN", None), (3, 0, "EUCLIDEAN", None))
+METRIC_CASES = tuple((d, 0, metric, exponent) for d in C.METRIC_DIMS
+                     for metric, exponent in C.METRIC_CASES)
 # The speed table's graph (make bench's node counts: 4, and 1 in 4D). Shading is cheap
 # next to bpy's start and each JIT, even under callgrind: 64² pixels x 1 sample.
 WORKLOADS = {"full": dict(resolution=64, samples=1, nodes=BENCH_WORKLOADS["full"]["nodes"],
@@ -88,10 +92,12 @@ def callgrind_args(out_file: Path) -> list[str]:
 def case_configs(cases, nodes: int, nodes_4d: int, only: list[str] = ()) -> list[dict]:
     """The speed table's configurations of `cases` (ours and Blender's Voronoi under
     OSL), selected like make bench's --only, after the empty shader they are netted of."""
-    wanted = {C.empty_name("osl", nodes_4d if d == 4 else nodes) for d, _ in cases}
-    for d, f in cases:
-        wanted |= {C.cellular_name(d, f), C.blender_name(d, f)}
+    wanted = {C.empty_name("osl", nodes_4d if case[0] == 4 else nodes) for case in cases}
+    for d, f, metric, exponent in cases:
+        wanted |= {C.cellular_name(d, f, metric=metric, exponent=exponent),
+                   C.blender_name(d, f, metric=metric, exponent=exponent)}
     every = C.noise_configs(nodes, nodes_4d)
+    every += [dict(c, nodes=nodes_4d if c["dims"] == 4 else nodes) for c in C.metric_configs()]
     return [c for c in select(every, list(only)) if c["name"] in wanted]
 
 
@@ -143,16 +149,22 @@ def rows(configs: list[dict], counts: dict, queries_per_node: int) -> list[dict]
                 else counts[C.empty_name("osl", cfg["nodes"])][MEASURED])
         queries = queries_per_node * cfg["nodes"]
         out.append(dict(name=cfg["name"], kind=cfg["kind"], dims=cfg["dims"],
-                        feature=cfg["feature"], nodes=cfg["nodes"], renders=counts[cfg["name"]],
+                        feature=cfg["feature"], metric=cfg.get("metric", "EUCLIDEAN"),
+                        exponent=cfg.get("exponent"), nodes=cfg["nodes"],
+                        renders=counts[cfg["name"]],
                         per_query={e: (measured[e] - base[e]) / queries for e in EVENTS}))
-    blender = {(r["dims"], r["feature"]): r for r in out if r["kind"] == "blender"}
+    blender = {_case(r): r for r in out if r["kind"] == "blender"}
     for row in out:
-        peer = blender.get((row["dims"], row["feature"])) if row["kind"] == "cellular" else None
+        peer = blender.get(_case(row)) if row["kind"] == "cellular" else None
         row["vs_blender"] = None if peer is None else {
             e: row["per_query"][e] / peer["per_query"][e]
             if peer["per_query"][e] >= MIN_DENOMINATOR else None
             for e in EVENTS}
     return out
+
+
+def _case(row: dict) -> tuple:
+    return row["dims"], row["feature"], row.get("metric", "EUCLIDEAN"), row.get("exponent")
 
 
 def repeat_spread(table_rows: list[dict], event: str = "Ir") -> float:
@@ -175,7 +187,7 @@ def counts_table(table_rows: list[dict]) -> str:
 
 def ratio_table(table_rows: list[dict]) -> str:
     header = ["Ours ÷ Blender's Voronoi (OSL)"] + list(EVENTS)
-    body = [[f"{r['dims']}D {C.FEATURES[r['feature']]}"]
+    body = [[f"{r['dims']}D {C.FEATURES[r['feature']]}{C.metric_label(r['metric'], r['exponent'])}"]
             + [_fmt(r["vs_blender"][e]) for e in EVENTS]
             for r in table_rows if r.get("vs_blender")]
     return markdown_table(header, body)
@@ -217,13 +229,15 @@ def markdown(payload: dict) -> str:
 
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help=f"cases {QUICK_CASES} at "
+    ap.add_argument("--quick", action="store_true", help="2D and 3D F1 at "
                     f"{WORKLOADS['quick']['resolution']}² pixels")
     ap.add_argument("--only", action="append", default=[], metavar="TEXT",
                     help="keep configurations whose name contains TEXT (repeatable), "
                     "with their Blender counterpart and the empty shader")
     for key in ("resolution", "samples", "nodes", "nodes_4d"):
         ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
+    ap.add_argument("--metrics", action="store_true", help="also F1 under the other metrics "
+                    "of Blender's Voronoi, 2D-4D (renders/bench/configs.py: METRIC_CASES)")
     ap.add_argument("--json", action="store_true", help="print JSON (every render's counts) "
                     "instead of markdown")
     return ap.parse_args(argv)
@@ -233,9 +247,9 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     spec = dict(WORKLOADS["quick" if args.quick else "full"])
     spec.update({k: getattr(args, k) for k in spec if getattr(args, k) is not None})
-    cases = QUICK_CASES if args.quick else CASES
+    cases = (QUICK_CASES if args.quick else CASES) + (METRIC_CASES if args.metrics else ())
     if not case_configs(cases, spec["nodes"], spec["nodes_4d"], args.only)[1:]:
-        print(f"error: no noise configuration of the cases {cases} matches --only "
+        print(f"error: no noise configuration of the {len(cases)} cases matches --only "
               f"{args.only}", file=sys.stderr)
         return 2
     try:

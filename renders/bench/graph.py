@@ -76,6 +76,9 @@ def _voronoi_node(nt, cfg: dict):
     node.inputs["Scale"].default_value = 5.0
     if cfg.get("detail"):
         node.inputs["Detail"].default_value = cfg["detail"]
+    node.distance = cfg.get("metric", "EUCLIDEAN")
+    if cfg.get("exponent"):
+        node.inputs["Exponent"].default_value = cfg["exponent"]
     w = next((s for s in node.inputs if s.identifier == "W"), None)
     output = cfg.get("output", "Distance")
     return node.inputs["Vector"], w, next(s for s in node.outputs if s.name == output and s.enabled)
