@@ -216,6 +216,7 @@ def noise_configs(nodes: int, nodes_4d: int) -> list[dict]:
         cfg["nodes"] = nodes_4d if cfg["dims"] == 4 else nodes
     for cfg in new_feature_configs():
         out.append(dict(cfg, nodes=min(nodes, NEW_FEATURE_NODES)))
+    out += metric_configs(min(nodes, NEW_FEATURE_NODES))
     counts = sorted({c["nodes"] for c in out})
     return [_empty(s, n) for s in ("osl", "svm") for n in counts] + out
 
@@ -314,5 +315,6 @@ def blender_counterpart(cfg: dict) -> str | None:
     if cfg["kind"] not in ("cellular", "blender", "materialx", "node") or (
             cfg["feature"] not in BLENDER_FEATURE_IDS):
         return None
-    return blender_name(cfg["dims"], cfg["feature"], "osl", cfg.get("detail", 0))
+    return blender_name(cfg["dims"], cfg["feature"], "osl", cfg.get("detail", 0),
+                        cfg.get("metric", "EUCLIDEAN"), cfg.get("exponent"))
 

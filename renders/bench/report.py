@@ -149,6 +149,33 @@ def scaling_tables(table_rows: list[dict]) -> str:
     return "\n\n".join(parts)
 
 
+# Ours ÷ Blender's Voronoi with the same metric must not exceed this (net time).
+METRIC_BOUND = 1.5
+
+
+def metric_table(table_rows: list[dict]) -> str:
+    """F1 under each other metric Blender's Voronoi has, ours (exact) against Blender's
+    (a 3^d window, inexact for Manhattan and Minkowski), net ns per query and the ratio
+    beside its bound."""
+    by_name = {r["name"]: r for r in table_rows}
+    body = []
+    for d in C.METRIC_DIMS:
+        for metric, exponent in C.METRIC_CASES:
+            ours = by_name.get(C.cellular_name(d, 0, metric=metric, exponent=exponent))
+            blender = by_name.get(C.blender_name(d, 0, "osl", metric=metric, exponent=exponent))
+            if ours is None or blender is None:
+                continue
+            ratio = ours["vs_blender_osl"]
+            body.append([f"{d}D F1{C.metric_label(metric, exponent)}", _fmt(ours["ns_per_query"], 1),
+                         _fmt(blender["ns_per_query"], 1), _fmt(ratio), f"≤ {METRIC_BOUND:g}",
+                         "" if ratio is None else ("met" if ratio <= METRIC_BOUND else "NOT met")])
+    if not body:
+        return ""
+    return ("Other metrics, F1, ours ÷ Blender's Voronoi (OSL) with the same metric, net CPU "
+            "time\n\n" + markdown_table(["", "ours ns", "Blender ns", "ours ÷ Blender", "bound",
+                                           ""], body))
+
+
 def new_features_table(table_rows: list[dict]) -> str:
     """Each new feature (beyond the paper's F1-F4) against Blender's same feature, net ns per query, with
     ours ÷ Blender's net time (below 1: ours is faster) and compile + JIT per node."""
