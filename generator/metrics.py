@@ -13,7 +13,9 @@ for Euclidean, the sum of |x|^p for Minkowski, the distance itself for the other
 - ``from_chebychev``: a lower bound on the value of points at a Chebychev distance;
 - ``exponent``: the metric's p;
 - ``box_tests_neighbors``: whether the optimal order also box-tests the neighbors between
-  its primary ones (p <= BOX_TEST_EXPONENT).
+  its primary ones (p <= BOX_TEST_EXPONENT);
+- ``star_walk``: whether the search enumerates the cells by the rings alone: a ball that
+  is a star along the axes (p < 1) on the uniform grid in 3D and 4D.
 Adding a metric takes a choice in vocabulary.DISTANCE and its branches here (in Python;
 the shader's are in osl/src/metric_axis.osl.j2 and metric.osl.j2).
 
@@ -50,6 +52,21 @@ BOX_TEST_EXPONENT = 1.5
 @njit(cache=True)
 def box_tests_neighbors(P):
     return P.metric == MANHATTAN or (P.metric == MINKOWSKI and P.p <= BOX_TEST_EXPONENT)
+
+
+# For p < 1 the cells that can hold a nearer point lie along the axes, few of the radius-2
+# neighborhood's (608 in 4D, each box-tested): on the uniform grid in 3D and 4D the
+# optimal order's walk then leaves the neighborhood out, and the exactness rings, which
+# step through the cells axis by axis and stop an axis once its gap reaches F_n,
+# enumerate them from ring 1 (F1 at p = 0.5, one process: 3D 959 -> 618 ns, 4D 13,063 ->
+# 4,723; in 2D, 20 neighbors, 129 -> 172: not there).
+STAR_WALK_DIMENSIONS = 3
+
+
+@njit(cache=True)
+def star_walk(P):
+    return (P.metric == MINKOWSKI and P.p < 1.0 and P.depth == 0
+            and P.d >= STAR_WALK_DIMENSIONS)
 
 
 @njit(cache=True)

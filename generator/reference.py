@@ -335,8 +335,12 @@ def _search_one(P, q, worley, exact, T, B, S):
     _candidate(P, q, cell, level, B)
     _canonical_frame(P, u, perm, signs, a, frame)
 
-    # 2. the radius-2 neighborhood at the leaf level
-    if worley:
+    # 2. the radius-2 neighborhood at the leaf level, but where the rings enumerate the
+    # cells from ring 1 (metrics.star_walk)
+    star = exact and not worley and metrics.star_walk(P)
+    if star:
+        pass
+    elif worley:
         for nid in worley_order:
             gap = 0.0
             for k in range(d):  # the gap to the neighbor's box, in leaf sizes, then in cells
@@ -380,17 +384,17 @@ def _search_one(P, q, worley, exact, T, B, S):
             corners = min(metrics.add_axis(P, corners, (1.0 + u[k]) * size),
                           metrics.add_axis(P, corners, (2.0 - u[k]) * size))
         outside = min(outside, corners)
-    if not exact or best[P.n - 1] <= outside:
+    if not star and (not exact or best[P.n - 1] <= outside):
         return
     ctx[PHASE] = 1
     m0 = 1.0
     for k in range(d):
         cell[k] = np.int64(np.floor(q[k]))
         m0 = min(m0, min(q[k] - cell[k], 1.0 - (q[k] - cell[k])))
-    for r in range(P.ring_limit + 1):
+    for r in range(1 if star else 0, P.ring_limit + 1):
         if r >= 1 and best[P.n - 1] <= metrics.from_chebychev(P, r - 1 + m0):
             return
-        _ring(P, q, cell, r, level == 0, identity_order, identity_frame, B, path,
+        _ring(P, q, cell, r, level == 0 and not star, identity_order, identity_frame, B, path,
               next_child, x, offset)
 
 

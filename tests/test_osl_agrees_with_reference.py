@@ -67,8 +67,8 @@ def combinations() -> list:
     the octaves and the Blender hashes.
 
     Seeds and Minkowski exponents vary between settings (the same for both traversals).
-    Exponent 0.5 (the default) is left to the MCG subset (its Minkowski cases) and to the
-    bad-input cases: the reference takes up to 20 s per call for it in 4D."""
+    Exponent 0.5 (the default) is left to the MCG subset (its Minkowski cases), the
+    uniform grid's rings-only search in 3D and 4D and the bad-input cases."""
     from addon import vocabulary as vocab
     combos = []
     dims = [c.code for c in vocab.DIMENSIONS.choices]
@@ -89,6 +89,13 @@ def combinations() -> list:
         combos.append({"Dimensions": dim, "Feature": feature, "Metric": (dim + feature + 1) % 4,
                        "Grid": (dim + feature + 1) % 2, "Exponent": 1.5,
                        "Hash": vocab.HASH.code("PERMUTATION"), "Seed": dim + feature})
+    # Minkowski below 1 on the uniform grid in 3D and 4D: the rings alone enumerate the cells
+    # (generator/metrics.py: star_walk), also with every point on its cell's centre (ties)
+    for dim, feature in itertools.product((3, 4), (0, 3)):
+        combos.append({"Dimensions": dim, "Feature": feature, "Metric": 3, "Exponent": 0.5,
+                       "Grid": 0, "Seed": dim + feature})
+    combos.append({"Dimensions": 3, "Feature": 1, "Metric": 3, "Exponent": 0.6, "Grid": 0,
+                   "Randomness": 0.0})
     for dim, feature, hash_name in itertools.product(
             dims, [c.code for c in vocab.FEATURE.choices], ("BLENDER_5", "BLENDER_4")):
         combos.append({"Dimensions": dim, "Feature": feature, "Hash": vocab.HASH.code(hash_name),
