@@ -401,33 +401,30 @@ def _miss_note(node) -> str:
 
 
 # How much longer Cellular Noise renders than Blender's Voronoi where its exact search
-# visits many more cells: measured in bpy 5.3 (Cycles CPU OSL, 4 nodes summed, 64^2 and
-# 128^2, 4 spp, persistent data, least CPU time of 2 renders after a warm-up, Dec. 2026,
-# on 2 cores shared with renders, so +-50 %). Minkowski at Exponent 0.5, per dimension
-# (Blender's own takes a fast path at exactly 0.5): 2D F1 3.4x, F2 6.1x; 3D F1 24-37x
-# (42x with Detail 2), F2 55x, Smooth F1 7x; 4D F1 530x, F2 780x. Just above 0.5: 3D F1
-# 5.3x at 0.52, 4.0x at 0.55, 1.9x at 0.6, 1.1x at 0.75. Manhattan (and Minkowski 1):
-# 0.9-2.4x (2D F2 1.2x, 3D F1 1.4-2x, F2 1.4x, 4D F1 2.4x). Minkowski 1.5 and 3: faster
-# than Blender's (0.4-0.5x). Smooth F1 in 3D: Minkowski 0.5 7x, Manhattan 1.0x.
-SLOWER_AT_HALF = {2: "about 3-6×", 3: "about 25-55×", 4: "several hundred times (500-800×)"}
-SMOOTH_SLOWER_AT_HALF = {3: "about 7×"}
+# computes more cells than Blender's 3^d window: measured by `make bench`'s harness on
+# 33e075c (bpy 5.3, Cycles CPU OSL, 512^2, 4 spp, one node, net CPU time, median of 3
+# rounds side by side in one process; this host's readings drift by +-50 %). Minkowski at
+# Exponent 0.5 (both nodes take a square root there): 2D F1 2.9x, F2 2.6x; 3D F1 3.6x,
+# F2 4.6x, Smooth F1 1.4x; 4D F1 7.6x, F2 10.1x. Just above 0.5, where both take pow: 3D
+# F1 1.1x at 0.55, 0.7x at 0.75. Manhattan (and Minkowski 1): 2D F1 1.9x, F2 1.6x; 3D
+# F1 2.1x, F2 2.2x; 4D F1 2.4x, F2 3.8x; Smooth F1 in 3D 0.9x. Minkowski 1.5: faster than
+# Blender's (0.4x).
+SLOWER_AT_HALF = {2: "about 3×", 3: "about 4-5×", 4: "about 8-10×"}
+SMOOTH_SLOWER_AT_HALF = {3: "about 1.4×"}
+SLOWER_MANHATTAN = {2: "about 2×", 3: "about 2×", 4: "about 2.5-4×"}
 
 
 def _slowdown(dimensions: int, feature: str, distance: str, exponent: float, exponent_linked: bool) -> str:
     smooth = feature == "SMOOTH_F1"
     if distance == "MANHATTAN" or (distance == "MINKOWSKI" and exponent == 1.0 and not exponent_linked):
-        return "" if smooth else "up to about 2.5×"
+        return "" if smooth else SLOWER_MANHATTAN[dimensions]
     if distance != "MINKOWSKI":
         return ""
-    at_half = (SMOOTH_SLOWER_AT_HALF.get(dimensions, "several times (7× measured in 3D)") if smooth
+    at_half = (SMOOTH_SLOWER_AT_HALF.get(dimensions, "about 1.5× (measured in 3D)") if smooth
                else SLOWER_AT_HALF[dimensions])
     if exponent_linked:
         return f"up to {at_half}"
-    if exponent <= EXPONENT_RANGE[0]:
-        return at_half
-    if exponent < 0.6:
-        return "about 4-5×"
-    return "up to about 2×" if exponent < 1.0 else ""
+    return at_half if exponent <= EXPONENT_RANGE[0] else ""
 
 
 def _speed_note(node) -> str:
@@ -448,7 +445,8 @@ def _speed_note(node) -> str:
     if node.feature == "SMOOTH_F1":
         label = f"Smooth F1 with {label}"
     return (f"Cellular Noise renders {dimensions}D {label} {factor} slower than Blender's Voronoi "
-            f"({measured}): its exact search visits many more cells")
+            f"({measured}): its search is exact, also beyond Blender's "
+            f"{WINDOWS[dimensions]} window")
 
 
 # --- texture and colour mapping (set in the Properties editor's texture tab)
