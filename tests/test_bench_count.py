@@ -75,3 +75,18 @@ def test_read_dump_takes_the_summary_by_event(tmp_path):
     dump.write_text("# callgrind format\nevents: Ir Bc Bcm Bi Bim\nsummary: 10 4 1 2 0\n"
                     "fn=(1) f\n0 10 4 1 2 0\ntotals: 10 4 1 2 0\n")
     assert K.read_dump(dump) == {"Ir": 10, "Bc": 4, "Bcm": 1, "Bi": 2, "Bim": 0}
+
+
+def test_every_case_is_one_configuration_beside_blenders_with_its_metric():
+    """Counts are kept by configuration name: two configurations of one name (a metric
+    row listed twice with different node counts) gave one another's counts."""
+    configs = K.case_configs(K.CASES + K.METRIC_CASES, 4, 1)
+    names = [c["name"] for c in configs]
+    assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
+    ours = [c for c in configs if c["kind"] == "cellular"]
+    assert len(ours) == len(K.CASES + K.METRIC_CASES)
+    by_name = {c["name"]: c for c in configs}
+    for cfg in ours:
+        peer = by_name[C.blender_counterpart(cfg)]
+        assert (peer["metric"], peer["exponent"], peer["dims"]) == (
+            cfg["metric"], cfg["exponent"], cfg["dims"])

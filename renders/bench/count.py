@@ -97,8 +97,9 @@ def case_configs(cases, nodes: int, nodes_4d: int, only: list[str] = ()) -> list
         wanted |= {C.cellular_name(d, f, metric=metric, exponent=exponent),
                    C.blender_name(d, f, metric=metric, exponent=exponent)}
     every = C.noise_configs(nodes, nodes_4d)
-    every += [dict(c, nodes=nodes_4d if c["dims"] == 4 else nodes) for c in C.metric_configs()]
-    return [c for c in select(every, list(only)) if c["name"] in wanted]
+    out = [c for c in select(every, list(only)) if c["name"] in wanted]
+    assert len({c["name"] for c in out}) == len(out), "counts are kept by name: one each"
+    return out
 
 
 def read_dump(path: Path) -> dict[str, int]:
