@@ -338,9 +338,7 @@ def _search_one(P, q, worley, exact, T, B, S):
     # 2. the radius-2 neighborhood at the leaf level, but where the rings enumerate the
     # cells from ring 1 (metrics.star_walk)
     star = exact and not worley and metrics.star_walk(P)
-    if star:
-        pass
-    elif worley:
+    if worley:
         for nid in worley_order:
             gap = 0.0
             for k in range(d):  # the gap to the neighbor's box, in leaf sizes, then in cells
@@ -352,7 +350,7 @@ def _search_one(P, q, worley, exact, T, B, S):
                 x[k] = cell[k] + neighbors[nid, k]
             _visit_neighbor(P, q, x, level, identity_order, identity_frame, B, path,
                             next_child, ancestor)
-    else:
+    elif not star:
         for nid in canonical_order:
             if nid < n_primaries:  # stop before a primary once F_n <= its threshold
                 k = 0
@@ -401,12 +399,13 @@ def _search_one(P, q, worley, exact, T, B, S):
 @njit(cache=True)
 def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child, x, o):
     """Level-0 cells cell + o with max |o_k| = r, in the OSL's order (axis 0 fastest),
-    visited when their box is nearer than F_n (partial[0] is its box value). The offsets are enumerated axis by axis
-    from the last, skipping a whole block once the value of its gaps on the axes chosen
-    so far reaches F_n, and the rest of an axis once that happens on its positive side
-    (box_value sums in the same order, and F_n only shrinks, so this skips only cells
-    whose boxes are no nearer than F_n, as the OSL's next_ring_cell does). inner_visited: the query's leaf is level 0, so
-    its radius-2 neighborhood (without the corners) was visited already."""
+    visited when their box is nearer than F_n (partial[0] is its box value). The offsets
+    are enumerated axis by axis from the last, skipping a whole block once the value of
+    its gaps on the axes chosen so far reaches F_n, and the rest of an axis once that
+    happens on its positive side (box_value sums in the same order, and F_n only shrinks,
+    so this skips only cells whose boxes are no nearer than F_n, as the OSL's
+    next_ring_cell does). inner_visited: the query's leaf is level 0, so its radius-2
+    neighborhood (without the corners) was visited already."""
     d = P.d
     best = B[0]
     partial = np.zeros(MAX_D + 1)  # partial[k]: value of the gaps on axes k..d-1
