@@ -22,7 +22,7 @@ from .vocabulary import MENU_SETTINGS  # noqa: F401
 # The public API lives in addon/api.py, which needs bpy. It is imported on first use, so
 # that bpy-free modules of this package (the settings vocabulary) import without bpy.
 _API = ("ShaderCompileError", "VoronoiConversionError", "get_settings", "is_cellular_node", "new_node",
-        "replace_voronoi", "set_settings")
+        "replace_voronoi", "set_density_image", "set_settings")
 __all__ = [*_API, "MENU_SETTINGS", "register", "unregister", "is_registered"]
 
 
@@ -43,7 +43,8 @@ def is_registered() -> bool:
 def register():
     global _registered
     import bpy
-    from . import handlers, ui
+    from . import density_image, handlers, ui
+    density_image.register_property()
     ui.register_classes()
     ui.register_dropdowns()
     for menu, draw in ui.MENU_ENTRIES:
@@ -63,12 +64,13 @@ def unregister():
     if not _registered:
         return
     import bpy
-    from . import handlers, ui
+    from . import density_image, handlers, ui
     handlers.unregister_handlers()
     bpy.types.NODE_HT_header.remove(ui.draw_header_warning)
     for menu, draw in reversed(ui.MENU_ENTRIES):
         getattr(bpy.types, menu).remove(draw)
     ui.unregister_dropdowns()
     ui.unregister_classes()
+    density_image.unregister_property()
     atexit.unregister(unregister)
     _registered = False

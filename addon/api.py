@@ -8,7 +8,7 @@ with the file as well.
 """
 from __future__ import annotations
 
-from . import group_builder, voronoi_replace
+from . import density_image, group_builder, voronoi_replace
 from .node_settings import get_settings, running_blender_hash, set_settings
 from .osl_compiler import ShaderCompileError
 from .recognise import ERROR_KEY, NODE_LABEL, is_cellular_node
@@ -16,7 +16,7 @@ from .vocabulary import MENU_BY_KEYWORD
 from .voronoi_replace import VoronoiConversionError
 
 __all__ = ["ShaderCompileError", "VoronoiConversionError", "get_settings", "is_cellular_node", "new_node",
-           "replace_voronoi", "set_settings"]
+           "replace_voronoi", "set_density_image", "set_settings"]
 
 
 def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", grid="UNIFORM",
@@ -67,3 +67,14 @@ def replace_voronoi(node, changes: list | None = None, *, make_local: bool = Fal
     """
     return voronoi_replace.replace_voronoi(node, changes, make_local=make_local)
 
+
+
+def set_density_image(node, path: str):
+    """Set the file the Image density of ``node`` reads (``//`` is the .blend's folder):
+    its first channel at (X, Y) x Image Scale + Image Offset, as an Image Texture with
+    Extend reads it at that UV. The path belongs to the node's group: a group other nodes
+    share is copied for this node first. Returns the node; a missing file renders the
+    Linear density (``diagnostics.node_problems`` says so)."""
+    if not is_cellular_node(node):
+        raise TypeError(f"Cellular Noise: set_density_image needs a Cellular Noise node, not {node!r}")
+    return density_image.set_path(node, str(path))

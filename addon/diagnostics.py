@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import bpy
 
-from . import shader_source
+from . import density_image, shader_source
+from .node_settings import get_settings
 from .osl_compiler import pragma_once_problem
 from .recognise import (ERROR_KEY, TEXT_HASH_KEY, find_socket, iter_cellular_nodes, newer_version_problem,
                         script_node, tree_version)
@@ -101,6 +102,10 @@ def node_problems(node) -> list[tuple[str, str]]:
                 problems.append(("WARNING", f"Input '{socket.name}' is linked from a {source.type.title()} "
                                             f"socket ('{link.from_node.name}'), which cannot drive it: "
                                             "Blender ignores that link"))
+    settings = get_settings(node)
+    if settings["grid"] == "ADAPTIVE" and settings["density"] == "IMAGE":
+        if message := density_image.problem(node.node_tree):
+            problems.append(("WARNING", message))
     scale = find_socket(node.inputs, "Scale")
     if scale is not None and not scale.is_linked and scale.default_value == 0.0:
         problems.append(("WARNING", "Scale is 0: all points fall in one cell, so the pattern is flat"))

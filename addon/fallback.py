@@ -333,7 +333,9 @@ def differences(settings: dict, blender_major: int) -> str:
     elif feature == "F2_F1":
         shown.append("Blender's F2 minus its F1")
     if settings.get("grid") == "ADAPTIVE":
-        shown.append("uniform cells")
+        density = settings.get("density", "LINEAR")
+        shown.append("uniform cells" if density == "LINEAR"
+                     else f"uniform cells (no {density.title()} density)")
     hash_name = settings.get("hash", HASH.default)
     running = "BLENDER_5" if blender_major >= 5 else "BLENDER_4"
     if hash_name != running:

@@ -17,7 +17,7 @@ import sys
 import bpy
 from bpy.app.handlers import persistent
 
-from . import fallback, shader_source, shader_variants
+from . import density_image, fallback, shader_source, shader_variants
 from .fallback import equals, math, mix
 from .node_settings import get_settings, new_node_choice, set_settings
 from .osl_compiler import ShaderCompileError, compile_script_node, pragma_once_problem
@@ -222,6 +222,7 @@ def build_internals(tree) -> tuple[bool, str]:
         if socket.default_value != wanted:
             socket.default_value = wanted
     interface_socket(tree, "Vector").default_value = fallback.UNLINKED_VECTOR  # new instances
+    density_image.apply(tree)  # the new Script nodes read the tree's density image
     return ok, message
 
 
@@ -430,6 +431,8 @@ def reusable_tree():
         script = script_node(tree) if is_cellular_tree(tree) else None
         if script is None or script.script is None or tree.get(ERROR_KEY) or tree_version(tree) != current:
             continue
+        if density_image.typed_path(tree):  # its nodes' density image is not a new node's
+            continue
         if tree.get(TEXT_HASH_KEY) == shipped == shader_source.text_hash(script.script.as_string()):
             return tree
     return None
@@ -455,7 +458,7 @@ def _signature(tree):
                        getattr(item, "socket_type", ""), getattr(item, "identifier", ""))
                       for item in tree.interface.items_tree)
     return (tree.get(VERSION_KEY), tree.get(TEXT_HASH_KEY), bool(tree.get(ERROR_KEY)), interface,
-            len(tree.nodes), len(tree.links), tuple(sorted(texts)))
+            len(tree.nodes), len(tree.links), tuple(sorted(texts)), density_image.typed_path(tree))
 
 
 def merge_copies(candidates=None) -> list[str]:

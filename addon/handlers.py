@@ -7,7 +7,7 @@ import sys
 import bpy
 from bpy.app.handlers import persistent
 
-from . import diagnostics, group_builder, recognise, shader_source
+from . import density_image, diagnostics, group_builder, recognise, shader_source
 from .node_settings import sync_visibility
 
 LOG_PREFIX = "Cellular Noise:"
@@ -45,7 +45,7 @@ def upgrade_file() -> list[str]:
         done.append(f"'{tree.name}': {why}" + ("" if ok else f"; the shader failed to compile: {message}"))
     for node in recognise.iter_cellular_nodes():
         sync_visibility(node)
-    return done
+    return done + density_image.problems_of_file()
 
 
 @persistent
@@ -59,6 +59,8 @@ def on_render_pre(scene, *_args):
     """A render that does not run the node's shader says in the log what it shows instead."""
     if not diagnostics.scene_uses_cellular_noise(scene):
         return
+    for message in density_image.problems_of_file():
+        log(f"scene '{scene.name}': {message}")
     for _level, message in diagnostics.scene_problems(scene):
         log(f"scene '{scene.name}': {message}. For the node's own shader: Render Properties, or "
             "the 'Use Cycles OSL' button in the shader editor's sidebar (Node tab)")

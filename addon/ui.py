@@ -5,8 +5,11 @@ from __future__ import annotations
 import bpy
 from bpy.props import BoolProperty, EnumProperty
 
-from . import api, diagnostics, fallback, group_builder, node_settings, recognise, voronoi_replace
-from .vocabulary import MENU_SETTINGS, is_shown
+from . import (api, density_image, diagnostics, fallback, group_builder, node_settings, recognise,
+               voronoi_replace)
+from .recognise import find_socket
+from .vocabulary import (DIMENSIONS, MENU_SETTINGS, NOISE_DETAIL, NOISE_LACUNARITY,
+                         NOISE_ROUGHNESS, NOISE_SCALE, is_shown)
 
 ICONS = {"ERROR": "ERROR", "WARNING": "ERROR", "INFO": "INFO"}
 
@@ -147,6 +150,57 @@ class CELLULAR_NOISE_OT_recompile(_ShaderRebuildOperator, bpy.types.Operator):
         return group_builder.recompile_tree(tree)
 
 
+# Noise Texture inputs that take the value (or the link) of the Cellular node's Noise inputs
+PREVIEW_INPUTS = (("Vector", "Vector"), ("W", "W"), (NOISE_SCALE.socket, "Scale"),
+                  (NOISE_DETAIL.socket, "Detail"), (NOISE_ROUGHNESS.socket, "Roughness"),
+                  (NOISE_LACUNARITY.socket, "Lacunarity"))
+
+
+def add_density_preview(node):
+    """A Noise Texture beside ``node`` with its Noise density's settings and its Vector and
+    W (values or links): its Fac is the noise the density is made of, at every point
+    rather than at cell centres. Returns it."""
+    tree = node.id_data
+    noise = tree.nodes.new("ShaderNodeTexNoise")
+    noise.label = f"{node.label or node.name}: Density Noise"
+    noise.location = (node.location.x - 220, node.location.y + 260)
+    noise.noise_dimensions = node_settings.get_settings(node)[DIMENSIONS.keyword]
+    if hasattr(noise, "noise_type"):
+        noise.noise_type = "FBM"
+    if hasattr(noise, "normalize"):
+        noise.normalize = True
+    for ours, theirs in PREVIEW_INPUTS:
+        source, target = find_socket(node.inputs, ours), noise.inputs.get(theirs)
+        if source is None or target is None:
+            continue
+        if source.is_linked:
+            tree.links.new(source.links[0].from_socket, target)
+        elif ours != "Vector":  # an unlinked Vector: both take Generated coordinates
+            target.default_value = source.default_value
+    return noise
+
+
+class CELLULAR_NOISE_OT_preview_density(bpy.types.Operator):
+    """Add a Noise Texture with the Noise density's settings and inputs: view it to see where cells split"""
+    bl_idname = "node.cellular_noise_preview_density"
+    bl_label = "Add Density Preview"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _active_cellular_node(context) is not None
+
+    def execute(self, context):
+        node = _active_cellular_node(context)
+        noise = add_density_preview(node)
+        for other in node.id_data.nodes:
+            other.select = False
+        noise.select = True
+        self.report({"INFO"}, "Added a Noise Texture with the density's settings (the density "
+                              "is clamp(0.5 + Noise Offset + Noise Contrast x (Fac - 0.5)))")
+        return {"FINISHED"}
+
+
 def _draw_problems(layout, problems):
     for level, message in problems:
         row = layout.row()
@@ -182,6 +236,13 @@ class CELLULAR_NOISE_PT_node(bpy.types.Panel):
         for setting in MENU_SETTINGS:  # hidden as the node hides its socket (e.g. Distance in 1D)
             if is_shown(setting.shown_when, settings):
                 column.prop(node, _prop_name(setting))
+        if settings["grid"] == "ADAPTIVE" and settings["density"] == "IMAGE":
+            column.prop(node.node_tree, density_image.KEY, text="Image")
+            if node.node_tree.users > 1:
+                column.label(text=f"Shared by the {node.node_tree.users} users of "
+                                  f"'{node.node_tree.name}'", icon="INFO")
+        if settings["grid"] == "ADAPTIVE" and settings["density"] == "NOISE":
+            column.operator(CELLULAR_NOISE_OT_preview_density.bl_idname, icon="TEXTURE")
         if shown := fallback.differences(settings, bpy.app.version[0]):
             layout.label(text=shown, icon="INFO")  # what Material Preview and EEVEE show
         problems = diagnostics.node_problems(node)
@@ -332,6 +393,7 @@ CLASSES = (
     CELLULAR_NOISE_OT_restore_shader,
     CELLULAR_NOISE_OT_recompile,
     CELLULAR_NOISE_OT_replace_voronoi,
+    CELLULAR_NOISE_OT_preview_density,
     CELLULAR_NOISE_PT_node,
 )
 # In order, and in reverse order (as Blender's own add-ons register their classes).

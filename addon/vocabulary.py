@@ -169,7 +169,27 @@ TRAVERSAL = MenuSetting("traversal", "Traversal", "Traversal", "TRAVERSAL", (
     Choice("WORLEY", "Worley's Order", 1, "Worley's original visiting order (for benchmarks)"),
 ), "OPTIMAL", "Order in which neighbouring cells are searched", advanced=True)
 
-MENU_SETTINGS: tuple[MenuSetting, ...] = (DIMENSIONS, FEATURE, DISTANCE, GRID, HASH, TRAVERSAL)
+ADAPTIVE_ONLY = (("grid", ("ADAPTIVE",)),)
+
+DENSITY = MenuSetting("density", "Density", "Density", "DENSITY", (
+    Choice("LINEAR", "Linear", 0,
+           "Density Offset plus Density Gradient along a direction of the input space"),
+    Choice("NOISE", "Noise", 1,
+           "A Noise Texture (fBM) of the input space, shaped by Noise Offset and Contrast"),
+    Choice("IMAGE", "Image", 2,
+           "A grayscale image over the input space's X and Y (Linear while the file is missing)"),
+), "LINEAR", "What scales the split probability across space (adaptive)",
+    shown_when=ADAPTIVE_ONLY)
+
+IMAGE_INTERPOLATION = MenuSetting(
+    "image_interpolation", "Image Interpolation", "ImageInterpolation", "IMAGE_INTERPOLATION", (
+        Choice("LINEAR", "Linear", 0, "Bilinear between the four nearest pixels"),
+        Choice("CLOSEST", "Closest", 1, "The nearest pixel"),
+    ), "LINEAR", "How the density image is sampled at a cell's centre (adaptive)",
+    shown_when=(*ADAPTIVE_ONLY, ("density", ("IMAGE",))))
+
+MENU_SETTINGS: tuple[MenuSetting, ...] = (DIMENSIONS, FEATURE, DISTANCE, GRID, DENSITY,
+                                          IMAGE_INTERPOLATION, HASH, TRAVERSAL)
 MENU_BY_KEYWORD = {m.keyword: m for m in MENU_SETTINGS}
 MENU_BY_PARAMETER = {m.parameter: m for m in MENU_SETTINGS}
 
@@ -214,6 +234,7 @@ class ValueInput:
 
 
 SOCKET_TYPES = {"float": "NodeSocketFloat", "int": "NodeSocketInt", "bool": "NodeSocketBool",
+                "string": "NodeSocketString",
                 "vector": "NodeSocketVector", "point": "NodeSocketVector",
                 "color": "NodeSocketColor"}
 
@@ -222,7 +243,6 @@ def is_shown(shown_when, settings: dict) -> bool:
     return all(settings[keyword] in identifiers for keyword, identifiers in shown_when)
 
 
-ADAPTIVE_ONLY = (("grid", ("ADAPTIVE",)),)
 NOT_RADIUS = tuple(c.identifier for c in FEATURE.choices if c.identifier != "N_SPHERE_RADIUS")
 FRACTAL = (("feature", NOT_RADIUS),)   # N-Sphere Radius has no octaves, as in Blender
 MAX_DEPTH = 4                 # adaptive levels 0..4: level-4 cell indices fit 32-bit ints
@@ -268,21 +288,78 @@ SPLIT_PROBABILITY = ValueInput("Split Probability", "SplitProbability", "float",
                                "Chance that a cell splits at each depth (adaptive)", 0.0, 1.0,
                                "FACTOR", shown_when=ADAPTIVE_ONLY, clamp=(0.0, 1.0),
                                if_not_finite=0.0)
+LINEAR_DENSITY = (*ADAPTIVE_ONLY, ("density", ("LINEAR",)))
+NOISE_DENSITY = (*ADAPTIVE_ONLY, ("density", ("NOISE",)))
+IMAGE_DENSITY = (*ADAPTIVE_ONLY, ("density", ("IMAGE",)))
 DENSITY_GRADIENT = ValueInput("Density Gradient", "DensityGradient", "vector", (0.0, 0.0, 0.0),
                               "Split probability changes along this direction of the input "
-                              "space (adaptive)", shown_when=ADAPTIVE_ONLY, if_not_finite=0.0)
+                              "space (adaptive)", shown_when=LINEAR_DENSITY, if_not_finite=0.0)
 DENSITY_OFFSET = ValueInput("Density Offset", "DensityOffset", "float", 1.0,
                             "Split probability scale at the origin, clamped to 0..1 (adaptive)",
-                            shown_when=ADAPTIVE_ONLY, if_not_finite=1.0)
+                            shown_when=LINEAR_DENSITY, if_not_finite=1.0)
+# The Noise density: Blender's Noise Texture (fBM, normalized) with these settings, at the
+# cell's centre in the input space (docs/features.md#density).
+NOISE_SCALE = ValueInput("Noise Scale", "NoiseScale", "float", 5.0,
+                         "Scale of the density's Noise Texture, in its input space (adaptive)",
+                         -1000.0, 1000.0, shown_when=NOISE_DENSITY, if_not_finite=0.0)
+NOISE_DETAIL = ValueInput("Noise Detail", "NoiseDetail", "float", 2.0,
+                          "Octaves of the density's Noise Texture (adaptive)", 0.0, 15.0,
+                          shown_when=NOISE_DENSITY, clamp=(0.0, 15.0), if_not_finite=0.0)
+NOISE_ROUGHNESS = ValueInput("Noise Roughness", "NoiseRoughness", "float", 0.5,
+                             "Roughness of the density's Noise Texture (adaptive)", 0.0, 1.0,
+                             "FACTOR", shown_when=NOISE_DENSITY, clamp=(0.0, 1.0),
+                             if_not_finite=0.5)
+NOISE_LACUNARITY = ValueInput("Noise Lacunarity", "NoiseLacunarity", "float", 2.0,
+                              "Lacunarity of the density's Noise Texture (adaptive)", 0.0, 1000.0,
+                              shown_when=NOISE_DENSITY, clamp=(0.0, 1000.0), if_not_finite=2.0)
+NOISE_OFFSET = ValueInput("Noise Offset", "NoiseOffset", "float", 0.0,
+                          "Added to the noise before the clamp to 0..1: more cells split "
+                          "everywhere (adaptive)", -1.0, 1.0, shown_when=NOISE_DENSITY,
+                          if_not_finite=0.0)
+NOISE_CONTRAST = ValueInput("Noise Contrast", "NoiseContrast", "float", 1.0,
+                            "Stretches the noise about 0.5 before the clamp to 0..1 (adaptive)",
+                            0.0, 100.0, shown_when=NOISE_DENSITY, if_not_finite=1.0)
+# The Image density: the file's first channel at (X, Y) x Image Scale + Image Offset, as
+# an Image Texture node with Extend reads it at that UV (docs/features.md#density).
+IMAGE_SCALE = ValueInput("Image Scale", "ImageScale", "float", 1.0,
+                         "Image widths per unit of the input space's X and Y (adaptive)",
+                         -1000.0, 1000.0, shown_when=IMAGE_DENSITY, if_not_finite=0.0)
+IMAGE_OFFSET = ValueInput("Image Offset", "ImageOffset", "vector", (0.0, 0.0, 0.0),
+                          "Added to the scaled X and Y before the image is read; Z is unused "
+                          "(adaptive)", shown_when=IMAGE_DENSITY, if_not_finite=0.0)
 
 # In Voronoi Texture's order first, then ours.
 VALUE_INPUTS: tuple[ValueInput, ...] = (VECTOR, W, SCALE, DETAIL, ROUGHNESS, LACUNARITY,
                                         SMOOTHNESS, EXPONENT, RANDOMNESS, NORMALIZE, SEED,
                                         MAX_DEPTH_INPUT, SPLIT_PROBABILITY, DENSITY_GRADIENT,
-                                        DENSITY_OFFSET)
+                                        DENSITY_OFFSET, NOISE_SCALE, NOISE_DETAIL, NOISE_ROUGHNESS,
+                                        NOISE_LACUNARITY, NOISE_OFFSET, NOISE_CONTRAST, IMAGE_SCALE,
+                                        IMAGE_OFFSET)
 VALUE_BY_PARAMETER = {v.parameter: v for v in VALUE_INPUTS}
 # The coordinates are the query, not settings.
 QUERY_PARAMETERS = (VECTOR.parameter, W.parameter)
+
+
+@dataclass(frozen=True)
+class TreeString:
+    """A string parameter of the shader that is no group socket (shader groups have no
+    string sockets): the add-on keeps it per group tree, as a property of the tree, and
+    writes it into the Script nodes (addon/density_image.py)."""
+    parameter: str
+    tree_key: str       # the tree's custom property (what the artist typed, e.g. //mask.png)
+    default: str
+    description: str
+    osl_type: str = "string"
+    socket_type: str = "NodeSocketString"   # the Script node's input
+
+    def sanitize(self, value) -> str:
+        return "" if value is None else str(value)
+
+
+DENSITY_IMAGE = TreeString("DensityImage", "cellular_density_image", "",
+                           "Path of the grayscale image of the Image density (adaptive)")
+TREE_STRINGS: tuple[TreeString, ...] = (DENSITY_IMAGE,)
+TREE_STRING_BY_PARAMETER = {t.parameter: t for t in TREE_STRINGS}
 
 
 @dataclass(frozen=True)
@@ -313,14 +390,18 @@ OUTPUTS: tuple[Output, ...] = (
 SHADER_INPUTS: tuple[str, ...] = (
     "Vector", "W", "Scale", "Detail", "Roughness", "Lacunarity", "Smoothness", "Exponent",
     "Randomness", "Normalize", "Seed", "Dimensions", "Feature", "Metric", "Grid", "MaxDepth",
-    "SplitProbability", "DensityGradient", "DensityOffset", "Hash", "Traversal")
-assert sorted(SHADER_INPUTS) == sorted([*MENU_BY_PARAMETER, *VALUE_BY_PARAMETER]), \
-    "SHADER_INPUTS must list every menu setting and value input once"
+    "SplitProbability", "DensityGradient", "DensityOffset", "Density", "NoiseScale",
+    "NoiseDetail", "NoiseRoughness", "NoiseLacunarity", "NoiseOffset", "NoiseContrast",
+    "DensityImage", "ImageInterpolation", "ImageScale", "ImageOffset", "Hash", "Traversal")
+assert sorted(SHADER_INPUTS) == sorted([*MENU_BY_PARAMETER, *VALUE_BY_PARAMETER,
+                                        *TREE_STRING_BY_PARAMETER]), \
+    "SHADER_INPUTS must list every menu setting, value input and tree string once"
 
 
-def parameter(name: str) -> MenuSetting | ValueInput:
-    """The menu setting or value input behind an OSL parameter name."""
-    return MENU_BY_PARAMETER.get(name) or VALUE_BY_PARAMETER[name]
+def parameter(name: str) -> MenuSetting | ValueInput | TreeString:
+    """The menu setting, value input or tree string behind an OSL parameter name."""
+    return (MENU_BY_PARAMETER.get(name) or VALUE_BY_PARAMETER.get(name)
+            or TREE_STRING_BY_PARAMETER[name])
 
 
 def shader_defaults() -> dict:

@@ -159,6 +159,9 @@ def _dimension_context(d: int, core: bool = False, uniform: bool = False) -> dic
         shifted=_shifted, position_outputs=position_outputs,
         rank_code=_rank_code_osl(d),
         sign_bits=_weighted([(f"query.flip_{a}", 1 << i) for i, a in enumerate(axes)]),
+        snoise_args={1: "q_x", 2: "q_x, q_y", 3: "point(q_x, q_y, q_z)",
+                     4: "point(q_x, q_y, q_z), q_w"}[d],
+        image_v="0.0" if d == 1 else "(float(cell_y) + 0.5) * size",
         centre=", ".join([f"(float(cell_{a}) + 0.5) * size" for a in AXES[:min(d, 3)]]
                          + ["0.0"] * (3 - min(d, 3))),
         seed_offset_mul=hashes.SEED_OFFSET_MUL, level_offset_mul=hashes.LEVEL_OFFSET_MUL,
@@ -303,6 +306,8 @@ def _child_words(d: int) -> int:
 # shared parts and the shader
 
 def _literal(osl_type: str, value) -> str:
+    if osl_type == "string":
+        return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
     if osl_type in ("int", "bool"):
         return str(int(value))
     if osl_type in ("vector", "point", "color"):

@@ -30,7 +30,7 @@ from numba import njit
 
 from addon import vocabulary as vocab
 
-from . import hashes, metrics
+from . import density_image, hashes, metrics, perlin
 
 _REPO = Path(__file__).resolve().parent.parent
 
@@ -38,7 +38,8 @@ _REPO = Path(__file__).resolve().parent.parent
 # The sources compiled code depends on: numba notices a change of the file that holds a
 # function, not of the functions and constants it uses from other files.
 COMPILED_SOURCES = ("generator/kernels.py", "generator/hashes.py", "generator/metrics.py",
-                    "generator/reference.py", "generator/oracle.py", "addon/vocabulary.py")
+                    "generator/reference.py", "generator/oracle.py", "generator/perlin.py",
+                    "generator/density_image.py", "addon/vocabulary.py")
 
 
 def _digest() -> str:
@@ -372,7 +373,13 @@ def blender_fractions(code, x, d, level, seed, color):
 
 # The sanitised settings as the kernels take them (like the OSL's CellularParams).
 Params = namedtuple("Params", "d n metric p hash depth split_probability gradient "
-                    "density_offset randomness inv_scale seed ring_limit")
+                    "density_offset randomness inv_scale seed ring_limit density noise_scale "
+                    "noise_detail noise_roughness noise_lacunarity noise_offset noise_contrast "
+                    "image image_found image_closest image_scale image_offset")
+
+DENSITY_LINEAR, DENSITY_NOISE, DENSITY_IMAGE = (vocab.DENSITY.code(c)
+                                                for c in ("LINEAR", "NOISE", "IMAGE"))
+NO_IMAGE = np.zeros((1, 1), dtype=np.float32)
 
 
 def ring_limit(metric: int, p: float, d: int) -> int:
@@ -381,14 +388,41 @@ def ring_limit(metric: int, p: float, d: int) -> int:
     return int(math.floor(2.0 * d ** (1.0 / metrics.exponent(metric, p)))) + 2
 
 
+_PIXELS: dict = {}
+
+
+def _density_pixels(path: str):
+    """The density image's pixels (density_image.load), None when the file is missing:
+    then the shader, as gettextureinfo finds no file, takes the Linear density."""
+    if not path or not os.path.isfile(path):
+        return None
+    key = (path, os.stat(path).st_mtime_ns)
+    if key not in _PIXELS:
+        _PIXELS[key] = np.ascontiguousarray(density_image.load(path), dtype=np.float32)
+    return _PIXELS[key]
+
+
 def params(s, n: int) -> Params:
     """Params of sanitised settings s (reference.Settings) searching the n nearest."""
+    image = None
+    if s.max_depth > 0 and s.density == DENSITY_IMAGE:
+        image = _density_pixels(s.density_image)
     return Params(d=s.dimensions, n=n, metric=s.metric, p=float(s.exponent), hash=s.hash,
                   depth=s.max_depth, split_probability=float(s.split_probability),
                   gradient=tuple(float(c) for c in s.density_gradient),
                   density_offset=float(s.density_offset), randomness=float(s.randomness),
                   inv_scale=1.0 / s.scale if s.scale != 0.0 else 0.0, seed=s.seed,
-                  ring_limit=ring_limit(s.metric, s.exponent, s.dimensions))
+                  ring_limit=ring_limit(s.metric, s.exponent, s.dimensions),
+                  density=s.density if s.max_depth > 0 else DENSITY_LINEAR,
+                  noise_scale=np.float32(s.noise_scale), noise_detail=np.float32(s.noise_detail),
+                  noise_roughness=np.float32(s.noise_roughness),
+                  noise_lacunarity=np.float32(s.noise_lacunarity),
+                  noise_offset=np.float32(s.noise_offset),
+                  noise_contrast=np.float32(s.noise_contrast),
+                  image=image if image is not None else NO_IMAGE, image_found=image is not None,
+                  image_closest=s.image_interpolation == vocab.IMAGE_INTERPOLATION.code("CLOSEST"),
+                  image_scale=np.float32(s.image_scale),
+                  image_offset=tuple(np.float32(c) for c in s.image_offset[:2]))
 
 
 def in_threads(kernel, P, queries, *args, outputs):
@@ -452,13 +486,42 @@ def splits(P, x, level):
     with PCG's split hash)."""
     if level >= P.depth:
         return False
-    h = cell_hash(PCG if is_blender(P.hash) else P.hash, x, P.d, level, P.seed, SALT_SPLIT)[0]
+    chance = cell_hash(PCG if is_blender(P.hash) else P.hash, x, P.d, level, P.seed,
+                       SALT_SPLIT)[0] * UNIT
+    if chance >= P.split_probability:  # density <= 1: no split whatever it is
+        return False
+    return chance < P.split_probability * cell_density(P, x, level)
+
+
+@njit(cache=True)
+def _unit(value):
+    return min(max(value, np.float32(0.0)), np.float32(1.0))
+
+
+@njit(cache=True)
+def cell_density(P, x, level):
+    """The density (0..1) that scales the split probability of cell x (int64[4]) at level:
+    a function of the cell alone, at its centre in the input space; the Noise and Image
+    densities in float32, as the shader computes them."""
+    if P.density == DENSITY_NOISE:
+        size = np.float32(level_size(level)) * np.float32(P.inv_scale)
+        p = np.zeros(4, dtype=np.float32)
+        for k in range(P.d):
+            p[k] = (np.float32(x[k]) + np.float32(0.5)) * size * P.noise_scale
+        value = np.float32(perlin.fbm(P.d, p, P.noise_detail, P.noise_roughness,
+                                      P.noise_lacunarity))
+        return _unit(np.float32(0.5) + P.noise_offset + P.noise_contrast * (value - np.float32(0.5)))
+    if P.density == DENSITY_IMAGE and P.image_found:
+        size = np.float32(level_size(level)) * np.float32(P.inv_scale)
+        u = (np.float32(x[0]) + np.float32(0.5)) * size * P.image_scale + P.image_offset[0]
+        centre_y = (np.float32(x[1]) + np.float32(0.5)) * size if P.d > 1 else np.float32(0.0)
+        v = centre_y * P.image_scale + P.image_offset[1]
+        return _unit(np.float32(density_image.sample(P.image, u, v, P.image_closest)))
     size = level_size(level) * P.inv_scale
     dot = 0.0
     for k in range(min(P.d, 3)):
         dot += (x[k] + 0.5) * size * P.gradient[k]
-    density = min(max(P.density_offset + dot, 0.0), 1.0)
-    return h * UNIT < P.split_probability * density
+    return min(max(P.density_offset + dot, 0.0), 1.0)
 
 
 @njit(cache=True)

@@ -67,7 +67,7 @@ ACC_SIZE = 18
 def _settings_fields():
     """(field name, type, default) per shader setting: the OSL parameters, snake_case."""
     for name, default in vocab.shader_defaults().items():
-        kind = {"int": int, "float": float}.get(vocab.shader_type(name), tuple)
+        kind = {"int": int, "float": float, "string": str}.get(vocab.shader_type(name), tuple)
         yield vocab.snake(name), kind, field(default=default)
 
 

@@ -114,7 +114,11 @@ def exhaustive_rows(folder) -> list[dict]:
     rows = {}
     for path in sorted(Path(folder).glob("*.json")):
         r = json.loads(path.read_text())
-        if r["kind"] == "reference":
+        if r["kind"] == "reference" and "density" in r:
+            density = vocab.DENSITY.by_code(r["density"]).label
+            key = (f"reference = oracle, adaptive, {density} density", "1D-4D, features rotated")
+            queries = r["queries"]
+        elif r["kind"] == "reference":
             grid = vocab.GRID.by_code(r["grid"]).label.lower()
             key = (f"reference = oracle, {r['d']}D {grid}",
                    f"{len(vocab.FEATURE.choices)} features x {len(vocab.DISTANCE.choices)} metrics")

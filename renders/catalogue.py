@@ -10,6 +10,12 @@ from dataclasses import dataclass
 
 SCENES = ("rock", "flake")          # the stills: Figure 1's rows
 VARIANTS = ("uniform", "adaptive")  # Figure 1's columns: the Grid of every node
+# The rock's adaptive grid with a directed density (issue 24): its cells split where a
+# Noise Texture is high, or where a painted mask (renders/data/rock_mask.png) is white.
+DENSITY_SCENE = "rock"
+DENSITY_VARIANTS = ("noise", "painted")
+STILLS = tuple((s, v) for s in SCENES for v in VARIANTS) + tuple(
+    (DENSITY_SCENE, v) for v in DENSITY_VARIANTS)
 
 
 def still_name(scene: str, variant: str) -> str:

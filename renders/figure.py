@@ -17,6 +17,8 @@ from renders.catalogue import SCENES, VARIANTS, still_name  # rows, columns
 REPO = Path(__file__).resolve().parent.parent
 
 GRID_WORDS = {"uniform": "uniform", "adaptive": "non-uniform"}
+DENSITY_WORDS = {"adaptive": "linear density", "noise": "Noise density",
+                 "painted": "painted Image density"}
 
 
 def caption(scene: str, variant: str) -> str:
@@ -72,19 +74,28 @@ def tile_args(path: Path, text: str, size: tuple[int, int]) -> list[str]:
             ":color=0,0,0", text]
 
 
+def _mosaic(tiles: list[tuple[Path, str]], columns: int, rows: int, out: Path) -> Path:
+    size = image_size(tiles[0][0])
+    args = [arg for path, text in tiles for arg in tile_args(path, text, size)]
+    args += [f"--mosaic:pad={max(4, size[0] // 64)}", f"{columns}x{rows}", "-o", str(out)]
+    result = oiiotool(*args)
+    if result.returncode != 0 or not out.is_file():
+        raise RuntimeError(f"oiiotool could not compose {out}:\n{result.stderr}{result.stdout}")
+    return out
+
+
+def compose_row(images: dict[tuple[str, str], Path], out: Path) -> Path:
+    """One row of stills with captions (the density figure: linear, Noise, painted)."""
+    tiles = [(path, f"({'abc'[k]}) {scene.capitalize()}, {DENSITY_WORDS.get(variant, variant)}")
+             for k, ((scene, variant), path) in enumerate(images.items())]
+    return _mosaic(tiles, len(tiles), 1, out)
+
+
 def compose_figure(images: dict[tuple[str, str], Path], out: Path) -> Path:
     """Write the 2x2 figure (rows: scenes, columns: variants) with captions to ``out``."""
     missing = [f"{s}_{v}" for s in SCENES for v in VARIANTS if (s, v) not in images]
     if missing:
         raise ValueError(f"the figure needs all four images; missing {missing}")
-    size = image_size(images[SCENES[0], VARIANTS[0]])
-    args = []
-    for scene in SCENES:
-        for variant in VARIANTS:
-            args += tile_args(images[scene, variant], caption(scene, variant), size)
-    pad = max(4, size[0] // 64)
-    args += [f"--mosaic:pad={pad}", f"{len(VARIANTS)}x{len(SCENES)}", "-o", str(out)]
-    result = oiiotool(*args)
-    if result.returncode != 0 or not out.is_file():
-        raise RuntimeError(f"oiiotool could not compose {out}:\n{result.stderr}{result.stdout}")
-    return out
+    tiles = [(images[scene, variant], caption(scene, variant))
+             for scene in SCENES for variant in VARIANTS]
+    return _mosaic(tiles, len(VARIANTS), len(SCENES), out)

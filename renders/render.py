@@ -72,7 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="render.py", description="Render the rock and flake scenes of Figure 1.")
     parser.add_argument("--scene", choices=[*catalogue.SCENES, "all"], default="all")
-    parser.add_argument("--variant", choices=[*catalogue.VARIANTS, "all"], default="all")
+    parser.add_argument("--variant", choices=[*catalogue.VARIANTS, *catalogue.DENSITY_VARIANTS, "all"],
+                        default="all", help="noise and painted: the rock's adaptive grid with a "
+                                            "Noise or Image density")
     parser.add_argument("--resolution", type=parse_resolution, default=DEFAULT_RESOLUTION,
                         help=f"WIDTHxHEIGHT or SIZE (square); default {DEFAULT_RESOLUTION}")
     parser.add_argument("--samples", type=positive_int, default=DEFAULT_SAMPLES,
@@ -91,6 +93,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     args = build_parser().parse_args(script_arguments(argv))
     args.scenes = catalogue.SCENES if args.scene == "all" else (args.scene,)
     args.variants = catalogue.VARIANTS if args.variant == "all" else (args.variant,)
+    args.stills = [(s, v) for s, v in catalogue.STILLS
+                   if args.scene in ("all", s) and args.variant in ("all", v)]
+    if not args.stills:
+        raise UsageError(f"no still is {args.scene} {args.variant}: the {', '.join(catalogue.DENSITY_VARIANTS)} "
+                         f"variants are of the {catalogue.DENSITY_SCENE} only")
     args.out = writable_folder(args.out)
     return args
 
@@ -236,6 +243,14 @@ def write_figure(args) -> Path | None:
     return figure.compose_figure(images, args.out / "figure1.png")
 
 
+def write_density_figure(args) -> Path | None:
+    stills = [(catalogue.DENSITY_SCENE, v) for v in ("adaptive", *catalogue.DENSITY_VARIANTS)]
+    if not all(still in args.stills for still in stills):
+        return None
+    return figure.compose_row({still: args.out / figure.image_name(*still) for still in stills},
+                              args.out / "density.png")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; ``argv`` is a whole command line like sys.argv (options after ``--``
     when it is Blender's). Returns the exit status."""
@@ -249,14 +264,14 @@ def main(argv: list[str] | None = None) -> int:
         return int(exit_.code or 0)
     start = time.monotonic()
     bpy = import_bpy()
-    timings = [render_scene(bpy, s, v, args) for s in args.scenes for v in args.variants]
+    timings = [render_scene(bpy, s, v, args) for s, v in args.stills]
     if not args.no_figure:
         try:
-            path = write_figure(args)
+            paths = [write_figure(args), write_density_figure(args)]
         except (figure.ToolMissing, RuntimeError) as error:
             print(f"render.py: error: {error}", file=sys.stderr)
             return 1
-        if path:
+        for path in filter(None, paths):
             print(f"figure: {path}")
     print_summary(timings, time.monotonic() - start, args.out)
     return 0

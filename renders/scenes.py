@@ -26,10 +26,21 @@ from mathutils import Vector
 
 import addon
 from renders import cycles_scene
-from renders.catalogue import ANIMATIONS, SCENES, VARIANTS
+from renders.catalogue import ANIMATIONS, DENSITY_SCENE, DENSITY_VARIANTS, SCENES, VARIANTS
+from renders.gray_png import ROCK_MASK
 
 # Settings of the adaptive grid, shared by both scenes.
 ADAPTIVE_INPUTS = {"Max Depth": 2, "Split Probability": 0.5, "Density Offset": 1.0}
+# The directed densities of the rock's density variants: every cell splits where the
+# density is 1 (Split Probability 1), none where it is 0. Noise: a large-scale Noise
+# Texture of the object coordinates, its contrast raised; painted: renders/data/
+# rock_mask.png over the object's X and Y (-1.25..1.25 across the rock onto 0..1).
+DENSITY_INPUTS = {
+    "noise": ("NOISE", {"Max Depth": 2, "Split Probability": 1.0, "Noise Scale": 1.2,
+                        "Noise Detail": 2.0, "Noise Contrast": 3.0}),
+    "painted": ("IMAGE", {"Max Depth": 2, "Split Probability": 1.0, "Image Scale": 0.4,
+                          "Image Offset": (0.5, 0.5, 0.0)}),
+}
 
 
 # --- Cellular Noise and small node helpers ----------------------------------------------
@@ -42,6 +53,7 @@ class Nodes:
     seed: int
     dimensions: str = "3D"
     count: int = 0
+    density: str = ""   # a key of DENSITY_INPUTS, or '' for the Linear density
 
     def new(self, kind: str, **inputs):
         node = self.tree.nodes.new(kind)
@@ -58,6 +70,12 @@ class Nodes:
         values = {"Scale": scale, "Seed": self.seed + 17 * self.count, **inputs}
         if self.grid == "ADAPTIVE":
             values = {**ADAPTIVE_INPUTS, **values}
+        if self.density:
+            density, density_inputs = DENSITY_INPUTS[self.density]
+            addon.set_settings(node, density=density)
+            values.update(density_inputs)
+            if density == "IMAGE":
+                addon.set_density_image(node, str(ROCK_MASK))
         set_inputs(node, values)
         self.link(vector, node.inputs["Vector"])
         self.count += 1
@@ -134,13 +152,13 @@ def principled(nodes: Nodes, **inputs):
     return bsdf
 
 
-def new_material(name: str, grid: str, seed: int,
-                 dimensions: str = "3D") -> tuple[bpy.types.Material, Nodes]:
+def new_material(name: str, grid: str, seed: int, dimensions: str = "3D",
+                 density: str = "") -> tuple[bpy.types.Material, Nodes]:
     material = bpy.data.materials.new(name)
     if hasattr(material, "use_nodes") and not material.node_tree:
         material.use_nodes = True  # Blender 4.5; new materials already have a tree in 5.x
     material.node_tree.nodes.clear()
-    return material, Nodes(material.node_tree, grid, seed, dimensions)
+    return material, Nodes(material.node_tree, grid, seed, dimensions, density=density)
 
 
 def object_coordinates(nodes: Nodes):
@@ -156,8 +174,9 @@ GRAIN_SCALES = (4.0, 9.0, 21.0)   # three octaves of mineral grains (F1)
 CRACK_SCALES = (2.5, 6.0)         # two octaves of cracks (F2-F1)
 
 
-def rock_material(grid: str, seed: int, dimensions: str = "3D") -> bpy.types.Material:
-    material, nodes = new_material("Rock", grid, seed, dimensions)
+def rock_material(grid: str, seed: int, dimensions: str = "3D",
+                  density: str = "") -> bpy.types.Material:
+    material, nodes = new_material("Rock", grid, seed, dimensions, density)
     coords = object_coordinates(nodes)
     grains = [nodes.cellular("F1", coords, scale) for scale in GRAIN_SCALES]
     cracks = [nodes.cellular("F2_F1", coords, scale) for scale in CRACK_SCALES]
@@ -285,15 +304,18 @@ def build(scene_name: str, variant: str, seed: int = 0,
           dimensions: str = "3D") -> bpy.types.Scene:
     """Empty the file and build ``scene_name`` ('rock' | 'flake') in ``variant``, its
     Cellular Noise nodes in ``dimensions`` (the stills are 3D)."""
-    if scene_name not in SPECS or variant not in VARIANTS:
+    density_still = scene_name == DENSITY_SCENE and variant in DENSITY_VARIANTS
+    if scene_name not in SPECS or not (variant in VARIANTS or density_still):
         raise ValueError(f"unknown scene/variant {scene_name!r}/{variant!r}: "
-                         f"scenes {SCENES}, variants {VARIANTS}")
+                         f"scenes {SCENES}, variants {VARIANTS} (and {DENSITY_VARIANTS} "
+                         f"of the {DENSITY_SCENE})")
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     scene.name = f"{scene_name}_{variant}"
     spec = SPECS[scene_name]
-    grid = "ADAPTIVE" if variant == "adaptive" else "UNIFORM"
-    spec.subject(spec.material(grid, seed, dimensions))
+    grid = "UNIFORM" if variant == "uniform" else "ADAPTIVE"
+    extra = {"density": variant} if density_still else {}
+    spec.subject(spec.material(grid, seed, dimensions, **extra))
     add_ground()
     add_sky(scene)
     add_sun()

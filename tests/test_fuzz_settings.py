@@ -36,6 +36,7 @@ from addon import vocabulary as vocab
 from renders.bpy_process import bpy_version, run_bpy_function
 from tests.probe.encoding import decode
 from tests.probe.runner import probe
+from tests.density_images import density_test_image
 
 pytestmark = [pytest.mark.bpy45, pytest.mark.slow]
 
@@ -189,6 +190,8 @@ class CaseDrawer:
         case = {}
         for name in vocab.shader_defaults():
             setting = vocab.parameter(name)
+            if isinstance(setting, vocab.TreeString):
+                continue  # typed on the node, one per render: the fixture sets them
             if isinstance(setting, vocab.MenuSetting):
                 # Mostly offered codes: every code no choice has means the same default.
                 codes = ([c.code for c in setting.choices] if self.rng.random() < 0.75
@@ -224,7 +227,7 @@ def _render_node_cases(cases: list) -> tuple[dict, list]:
 
 
 @pytest.fixture(scope="module")
-def renders():
+def renders(tmp_path_factory):
     drawer = CaseDrawer(SEED)
     node_cases = [drawer.node_case() for _ in range(NODE_CASES)]
     # Two cases surely link NaN/Inf into Vector and W (the draws alone may bring too few
@@ -234,6 +237,15 @@ def renders():
         case["inputs"]["W"] = {"linked": w}
     attribute_cases = [drawer.shader_case(typed=False) for _ in range(ATTRIBUTE_CASES)]
     typed_cases = [drawer.shader_case(typed=True) for _ in range(TYPED_SCRIPT_CASES)]
+    # The Image density reads a file that exists in one render, one that does not (and
+    # none) in the other; half the typed cases ask for the Image density on the adaptive grid.
+    image = density_test_image(tmp_path_factory.mktemp("fuzz") / "mask.png")
+    for case in attribute_cases:
+        case[vocab.DENSITY_IMAGE.parameter] = str(image)
+    for k, case in enumerate(typed_cases):
+        case[vocab.DENSITY_IMAGE.parameter] = ("", str(image.with_name("missing.png")))[k % 2]
+        if k % 4 < 2:
+            case.update(Grid=vocab.GRID.code("ADAPTIVE"), Density=vocab.DENSITY.code("IMAGE"))
     rng = np.random.default_rng(SEED)
     start = time.perf_counter()
     report, node_values = _render_node_cases(node_cases)
@@ -299,6 +311,13 @@ def test_the_new_features_and_octaves_are_fuzzed(renders):
             octaves += output_ranges(case)["weight"] > 1.0
     assert features >= {c.code for c in vocab.FEATURE.choices}
     assert octaves >= 10
+    # and every density on the adaptive grid, an existing image file among them
+    densities = {(case.get("Grid"), case.get("Density")) for render in ("attributes", "typed")
+                 for case in renders[render][0]}
+    adaptive = vocab.GRID.code("ADAPTIVE")
+    assert {(adaptive, c.code) for c in vocab.DENSITY.choices} <= densities
+    nodes = {(case["menus"]["grid"], case["menus"]["density"]) for case in renders["node"][0]}
+    assert {("ADAPTIVE", c.identifier) for c in vocab.DENSITY.choices} <= nodes
 
 
 def test_nothing_is_printed_while_rendering(renders):

@@ -377,3 +377,61 @@ def test_a_broken_reference_fails_this_suite_instead_of_skipping():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300, cwd=REPO)
     assert run.stdout.strip() == "fails", run.stdout + run.stderr
+
+
+# ---- the directed densities (Noise, Image) of the adaptive grid
+
+def density_combinations(image: str) -> list:
+    """The Noise density in 1D-4D, the Image density (both interpolations) in 1D-4D, on
+    the adaptive grid: F1, F2 and Smooth F1, settings that split often (Split Probability
+    0.9, Noise Contrast 3) so the density decides many cells."""
+    from addon import vocabulary as vocab
+    adaptive, combos = vocab.GRID.code("ADAPTIVE"), []
+    for dim in (1, 2, 3, 4):
+        for k, feature in enumerate((0, 1, 5)):
+            combos.append({"Dimensions": dim, "Feature": feature, "Grid": adaptive,
+                           "MaxDepth": 2 + k % 2, "SplitProbability": 0.9,
+                           "Density": vocab.DENSITY.code("NOISE"), "NoiseScale": 1.3 + k,
+                           "NoiseDetail": (0.0, 2.0, 1.5)[k], "NoiseRoughness": 0.6,
+                           "NoiseLacunarity": 2.1, "NoiseOffset": -0.1 * k,
+                           "NoiseContrast": 3.0, "DensityImage": image, "Seed": k})
+        for closest in (0, 1):
+            combos.append({"Dimensions": dim, "Feature": closest, "Grid": adaptive,
+                           "MaxDepth": 3, "SplitProbability": 0.9,
+                           "Density": vocab.DENSITY.code("IMAGE"), "DensityImage": image,
+                           "ImageInterpolation": closest, "ImageScale": 0.23,
+                           "ImageOffset": [0.45, 0.52, 0.0], "Seed": 3})
+    return combos
+
+
+@pytest.fixture(scope="module")
+def density_sample(tmp_path_factory):
+    from tests.density_images import density_test_image
+    image = density_test_image(tmp_path_factory.mktemp("density") / "mask.png")
+    return probe(density_combinations(str(image)), random_queries(HARD_QUERIES, seed=41))
+
+
+@pytest.mark.slow
+def test_noise_and_image_densities_agree_with_reference(density_sample):
+    assert_all_agree(density_sample, record="density")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("change", [{"Density": 0}, {"NoiseScale": 1.6}, {"NoiseDetail": 1.0},
+                                    {"ImageInterpolation": "the other"},
+                                    {"ImageOffset": [0.5, 0.52, 0.0]},
+                                    {"DensityImage": "/nonexistent.png"}])
+def test_the_comparison_detects_another_density(density_sample, change):
+    """The reference of other density settings disagrees with the render: the density
+    field reaches the pattern (else the agreement above would prove nothing)."""
+    name = next(iter(change))
+    image_setting = name in ("ImageInterpolation", "ImageOffset", "DensityImage")
+    failing = []
+    for combo, values in zip(density_sample.combinations, density_sample.values):
+        if (combo["Density"] == 2) != image_setting or combo["Dimensions"] < 2:
+            continue
+        if name == "NoiseDetail" and combo["NoiseDetail"] == 1.0:
+            continue
+        other = {name: 1 - combo[name]} if name == "ImageInterpolation" else change
+        failing.append(compare(values, {**settings_of(combo), **other}).failing.mean())
+    assert failing and min(failing) > 0.02, failing

@@ -57,6 +57,8 @@ def test_compiled_parameters_equal_the_vocabulary():
     expected_inputs[0][2] = None
     assert [i[:2] for i in got_inputs] == [i[:2] for i in expected_inputs]
     for (name, _t, got), (_n, _t2, want) in zip(got_inputs, expected_inputs):
-        if want is not None:
+        if isinstance(want, str):
+            assert got == want, name
+        elif want is not None:
             assert got == pytest.approx(want), name
     assert [tuple(o) for o in result["outputs"]] == [(o.parameter, o.socket_type) for o in vocab.OUTPUTS]

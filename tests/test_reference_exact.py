@@ -28,6 +28,7 @@ from generator.oracle import brute_force, brute_force_feature
 from generator.reference import Settings, query_points, sanitize, search
 from generator.stats import random_queries
 from generator.tables import tables
+from tests.density_images import density_test_image
 from tests.near_integers import near_integers
 
 EXHAUSTIVE = os.environ.get("CELLULAR_EXHAUSTIVE") == "1"
@@ -183,11 +184,65 @@ def test_traversals_equal_brute_force(case):
     assert wrong == 0, f"{wrong} of {2 * QUERIES} searches differ from brute force: {first}"
 
 
+# The directed densities (Noise, Image) on the adaptive grid: one test per density x
+# dimension, features and metrics rotated over the batches, the density's settings drawn.
+DIRECTED = [vocab.DENSITY.code(c) for c in ("NOISE", "IMAGE")]
+DENSITY_CASES = [(d, density) for d in DIMENSIONS for density in DIRECTED]
+
+
+def density_settings(case, batches: int, seed: int, image: Path) -> list:
+    d, density = case
+    rng = np.random.default_rng((seed, 24))
+    out = []
+    for b, base in enumerate(batch_settings((d, FEATURES[0], METRICS[0], 1), batches, seed)):
+        feature = FEATURES[b % len(FEATURES)]
+        metric = 0 if feature in EUCLIDEAN_ONLY else METRICS[(b // 2) % len(METRICS)]
+        out.append(sanitize(dataclasses.replace(
+            base, feature=feature, metric=metric, density=density,
+            noise_scale=float(0.3 * 60.0 ** rng.random()), noise_detail=float(rng.uniform(0, 4)),
+            noise_roughness=float(rng.random()), noise_lacunarity=float(rng.uniform(1.5, 3.0)),
+            noise_offset=float(rng.uniform(-0.3, 0.3)), noise_contrast=float(rng.uniform(1, 4)),
+            density_image=str(image), image_interpolation=b % 2,
+            image_scale=float(rng.uniform(0.01, 0.5)),
+            image_offset=(float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), 0.0))))
+    return out
+
+
+@pytest.mark.parametrize("case", DENSITY_CASES, ids=lambda c: "d{}-density{}".format(*c))
+def test_directed_densities_equal_brute_force(case, tmp_path):
+    """The split decision stays a function of the cell alone, so the traversal is exact
+    whatever the density field; and the field does change the grid (else the test would
+    prove nothing): the cells found differ from the Linear density's."""
+    start = time.process_time()
+    case_seed = 1000 + DENSITY_CASES.index(case)
+    image = density_test_image(tmp_path / "mask.png")
+    settings = density_settings(case, BATCHES, case_seed, image)
+    wrong, worst, first, changed = 0, 0.0, "", 0
+    for b, s in enumerate(settings):
+        count = QUERIES // BATCHES + (b < QUERIES % BATCHES)
+        rng = np.random.default_rng((case_seed, b))
+        q = hard_queries(rng, count, s.dimensions, s.max_depth)
+        w, e, message = _check(s, q)
+        wrong, worst, first = wrong + w, max(worst, e), first or message
+        linear = dataclasses.replace(s, density=vocab.DENSITY.code("LINEAR"))
+        changed += int((search(q, s).best != search(q, linear).best).any(axis=1).sum())
+    seconds = time.process_time() - start
+    if EXHAUSTIVE:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        (RESULTS / "reference-d{}-density{}.json".format(*case)).write_text(json.dumps(
+            {"kind": "reference", "d": case[0], "grid": 1, "density": case[1],
+             "queries": QUERIES, "wrong": wrong, "worst": worst, "seconds": seconds}))
+    assert wrong == 0, f"{wrong} of {2 * QUERIES} searches differ from brute force: {first}"
+    assert changed > QUERIES // 20, f"the density changed only {changed} of {QUERIES} queries"
+
+
 def test_every_offered_choice_has_cases():
     """No offered feature, metric or grid is left without a case (an empty list would
     pass silently); dimensions and hashes the reference does not have yet are listed."""
     assert {c[1] for c in CASES} == set(FEATURES)
     assert {c[2] for c in CASES} == set(METRICS) and {c[3] for c in CASES} == {0, 1}
+    assert {c[1] for c in DENSITY_CASES} | {vocab.DENSITY.code("LINEAR")} == \
+        {c.code for c in vocab.DENSITY.choices}
     assert DIMENSIONS and HASH_CODES
     missing = ({c.code for c in vocab.DIMENSIONS.choices} - set(DIMENSIONS),
                {c.code for c in vocab.HASH.choices} - set(HASH_CODES))

@@ -20,7 +20,7 @@ def compile_file(source: str) -> dict:
 
 def _value(socket):
     value = getattr(socket, "default_value", None)
-    return list(value) if hasattr(value, "__len__") else value
+    return list(value) if hasattr(value, "__len__") and not isinstance(value, str) else value
 
 
 def script_node_interface(source: str) -> dict:

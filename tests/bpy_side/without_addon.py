@@ -25,3 +25,13 @@ def render_without_addon(folder: str) -> dict:
             "color_linked": cellular_nodes(tree)[0].outputs["Color"].is_linked,
             "identical": bool(np.array_equal(pixels, np.load(os.path.join(folder, "reference.npy")))),
             "stats": stats(pixels)}
+
+
+def render_density_file(folder: str) -> dict:
+    """density.blend (tests/bpy_side/density_files.py) where it was copied with its
+    '//mask.png': the same pixels as where it was made."""
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(folder, "density.blend"))
+    pixels = render_pixels(bpy.context.scene, "farm")
+    return {"addon_loaded": [m for m in sys.modules if m == "addon" or m.startswith("addon.")
+                             or "cellular_noise" in m],
+            "identical": bool(np.array_equal(pixels, np.load(os.path.join(folder, "image.npy"))))}

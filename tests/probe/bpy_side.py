@@ -30,7 +30,8 @@ def render(job_dir: str) -> dict:
         materials = [_material(f"cn_{i}", image, shader_text, selector_text, settings)
                      for i, settings in enumerate(spec["settings"])]
     else:
-        materials = [_material("cn_all", image, shader_text, selector_text, None)]
+        materials = [_material("cn_all", image, shader_text, selector_text, None,
+                               spec.get("strings", {}))]
     tiles_object(scene, lay, spec["faces"], materials, len(GROUPS))
     return {"render_seconds": render_tiles(scene, lay, job)}
 
@@ -124,7 +125,7 @@ def _poisoned(nodes, links, value, prefix, vector):
     return _math(nodes, links, kind, "ADD", value, poison)
 
 
-def _material(name, image, shader_text, selector_text, settings):
+def _material(name, image, shader_text, selector_text, settings, strings=None):
     """Image -> (poison) -> cellular_noise -> selector -> emission."""
     material = bpy.data.materials.new(name)
     if hasattr(material, "use_nodes") and not material.node_tree:
@@ -140,7 +141,10 @@ def _material(name, image, shader_text, selector_text, settings):
     links.new(w, noise.inputs["W"])
     for input_name, kind in SETTINGS.items():
         socket = noise.inputs[input_name]
-        if settings is None:
+        if kind == "string":  # typed on the node (shared_strings when one material serves all)
+            socket.default_value = (strings or {}).get(input_name, "") if settings is None \
+                else settings[input_name]
+        elif settings is None:
             links.new(attribute_node(nodes, f"cn_{input_name}").outputs["Vector"]
                       if kind == "vector" else attribute_value(nodes, links, f"cn_{input_name}"),
                       socket)

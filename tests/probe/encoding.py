@@ -17,6 +17,9 @@ from addon import vocabulary as vocab
 # and their defaults: every setting of the shader (addon/vocabulary.py).
 SETTINGS = {name: vocab.shader_type(name) for name in vocab.shader_defaults()}
 DEFAULTS = vocab.shader_defaults()
+# The string inputs (the density image) are typed on the Script node, not face attributes:
+# every combination of one probe render shares them (``shared_strings``).
+STRINGS = tuple(name for name, kind in SETTINGS.items() if kind == "string")
 # What each pixel group emits: three floats named (probe result key, component).
 GROUPS = (
     (("Vector", 0), ("Vector", 1), ("Vector", 2)),
@@ -67,6 +70,15 @@ def settings_of(combination: dict) -> dict:
     return {name: combination.get(name, DEFAULTS[name]) for name in SETTINGS}
 
 
+def shared_strings(combinations: list) -> dict:
+    """The string inputs of the combinations, which one material must share."""
+    strings = {name: {settings_of(c)[name] for c in combinations} for name in STRINGS}
+    for name, values in strings.items():
+        if len(values) > 1:
+            raise ValueError(f"the combinations of one probe render need one {name}: {values}")
+    return {name: values.pop() if values else DEFAULTS[name] for name, values in strings.items()}
+
+
 def layout(n_combinations: int, n_queries: int) -> dict:
     """Pixel layout: one square tile of side ``tile`` per (combination, group)."""
     tile = max(1, math.ceil(math.sqrt(n_queries)))
@@ -110,7 +122,7 @@ def face_attributes(combinations: list) -> dict:
         settings = settings_of(combo)
         poison = combo.get("poison", {})
         for group in range(len(GROUPS)):
-            row = {f"cn_{name}": settings[name] for name in SETTINGS}
+            row = {f"cn_{name}": settings[name] for name in SETTINGS if name not in STRINGS}
             row["cn_group"] = float(group)
             row["cn_poison_a"] = [1e30 if axis in poison else 0.0 for axis in "xyz"]
             row["cn_poison_m"] = [POISON[poison[axis]] if axis in poison else 1.0

@@ -33,7 +33,8 @@ import numpy as np
 
 from renders.bpy_process import REPO, run_bpy_function
 
-from .encoding import SELECTOR_OSL, decode, face_attributes, layout, query_image, settings_of
+from .encoding import (SELECTOR_OSL, decode, face_attributes, layout, query_image, settings_of,
+                       shared_strings)
 
 # CELLULAR_PROBE_SHADER=path probes another file (e.g. a deliberately corrupted copy).
 SHADER_PATH = Path(os.environ.get("CELLULAR_PROBE_SHADER", REPO / "osl" / "cellular_noise.osl"))
@@ -66,6 +67,7 @@ def probe(combinations: list, queries, *, constant_settings: bool = False,
         job_spec = {"layout": lay, "faces": face_attributes(combinations),
                     "settings": [settings_of(c) for c in combinations],
                     "constant_settings": constant_settings,
+                    "strings": {} if constant_settings else shared_strings(combinations),
                     "shader": Path(shader_path).read_text(), "selector": SELECTOR_OSL}
         (job / "job.json").write_text(json.dumps(job_spec))
         start = time.perf_counter()
