@@ -20,7 +20,7 @@ __all__ = ["ShaderCompileError", "VoronoiConversionError", "get_settings", "is_c
 
 
 def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", grid="UNIFORM",
-             *, hash=None, traversal="OPTIMAL"):
+             *, hash=None, traversal="OPTIMAL", density="LINEAR", image_interpolation="LINEAR"):
     """Add a Cellular Noise node to ``node_tree`` (a material's or a group's shader tree).
 
     Keywords take Blender-style enum spellings: dimensions '1D' | '2D' | '3D' | '4D';
@@ -29,7 +29,9 @@ def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", gri
     'MANHATTAN' | 'CHEBYCHEV' | 'MINKOWSKI'; grid 'UNIFORM' | 'ADAPTIVE'; hash 'PCG' |
     'MCG' | 'PERMUTATION' | 'BLENDER_5' | 'BLENDER_4' (default: the running Blender's own,
     BLENDER_5 under 5.x and BLENDER_4 under 4.x, the pattern its Voronoi Texture and the
-    fallback of engines without OSL show); traversal 'OPTIMAL' | 'WORLEY'.
+    fallback of engines without OSL show); traversal 'OPTIMAL' | 'WORLEY'; density
+    'LINEAR' | 'NOISE' | 'IMAGE' and image_interpolation 'LINEAR' | 'CLOSEST' (adaptive;
+    the image's file: ``set_density_image``).
     Value inputs are ordinary sockets: ``node.inputs['Scale'].default_value = 8``.
 
     Returns the ShaderNodeGroup. Raises ValueError for an unknown choice and
@@ -39,7 +41,8 @@ def new_node(node_tree, dimensions="3D", feature="F1", distance="EUCLIDEAN", gri
         raise TypeError(f"Cellular Noise: new_node needs a shader node tree (e.g. material.node_tree), "
                         f"not {node_tree!r}")
     requested = dict(dimensions=dimensions, feature=feature, distance=distance, grid=grid,
-                     hash=hash or running_blender_hash(), traversal=traversal)
+                     hash=hash or running_blender_hash(), traversal=traversal, density=density,
+                     image_interpolation=image_interpolation)
     for keyword, name in requested.items():
         MENU_BY_KEYWORD[keyword].choice(name)  # validate before touching the file
     tree = group_builder.reusable_tree() or group_builder.new_tree()

@@ -96,13 +96,16 @@ def test_file_saved_by_1_0_0_upgrades_and_renders_like_a_new_node():
     assert r["inputs"][:14] == ["Dimensions", "Feature", "Distance", "Grid", "Vector", "W", "Scale", "Randomness",
                                 "Exponent", "Seed", "Max Depth", "Split Probability", "Density Gradient",
                                 "Density Offset"]
-    assert sorted(r["inputs"][14:]) == sorted(["Detail", "Roughness", "Lacunarity", "Smoothness", "Normalize",
-                                              "Hash", "Traversal"])
+    assert sorted(r["inputs"][14:]) == sorted([
+        "Detail", "Roughness", "Lacunarity", "Smoothness", "Normalize", "Hash", "Traversal",
+        "Density", "Image Interpolation", "Noise Scale", "Noise Detail", "Noise Roughness",
+        "Noise Lacunarity", "Noise Offset", "Noise Contrast", "Image Scale", "Image Offset"])
     assert r["outputs"] == ["Distance", "Color", "Position", "W", "Random", "Radius"]
     assert r["new_choices"]["dimensions"] == "1D" and r["new_choices"]["feature"] == "SMOOTH_F1"
     assert "Distance" in r["hidden_new"] and "Smoothness" not in r["hidden_new"]
     assert r["settings"] == dict(dimensions="3D", feature="F1", distance="EUCLIDEAN", grid="UNIFORM",
-                                 hash="PCG", traversal="OPTIMAL")
+                                 hash="PCG", traversal="OPTIMAL", density="LINEAR",
+                                 image_interpolation="LINEAR")
     nodes = ["Cellular Noise Coordinates", "Cellular Noise OSL"]
     texts = ["cellular_noise.osl", "cellular_noise_coordinates.osl"]
     # the two found again and kept; the shader variants (1.1.0) added beside them
@@ -124,7 +127,8 @@ def test_file_saved_by_1_1_0_upgrades_to_the_uniform_variants_and_renders_like_a
     r = run_bpy_function(f"{SIDE}:upgrade_saved_file", path=str(MADE_BY_1_1_0), timeout=180)
     assert "upgraded from 1.1.0" in r["log"] and r["made_by"] == INSTALLED
     assert r["settings"] == dict(dimensions="3D", feature="F2", distance="EUCLIDEAN", grid="UNIFORM",
-                                 hash="PCG", traversal="OPTIMAL")
+                                 hash="PCG", traversal="OPTIMAL", density="LINEAR",
+                                 image_interpolation="LINEAR")
     nodes = sorted(["Cellular Noise Coordinates", "Cellular Noise OSL"] + [v.label for v in GROUP_VARIANTS])
     texts = sorted(["cellular_noise.osl", "cellular_noise_coordinates.osl"] + [v.file for v in GROUP_VARIANTS])
     assert any(v.uniform for v in GROUP_VARIANTS)

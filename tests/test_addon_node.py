@@ -13,9 +13,15 @@ pytestmark = pytest.mark.bpy45
 MENU = bpy_version() >= (5, 0)
 RUNNING_HASH = "BLENDER_5" if MENU else "BLENDER_4"  # Blender's own Voronoi's
 # Voronoi Texture's inputs in its order (Vector .. Randomness), then ours.
-INPUTS = ["Dimensions", "Feature", "Distance", "Grid", "Vector", "W", "Scale", "Detail", "Roughness", "Lacunarity",
-          "Smoothness", "Exponent", "Randomness", "Normalize", "Seed", "Max Depth", "Split Probability",
-          "Density Gradient", "Density Offset", "Hash", "Traversal"]
+INPUTS = ["Dimensions", "Feature", "Distance", "Grid", "Density", "Image Interpolation", "Vector", "W",
+          "Scale", "Detail", "Roughness", "Lacunarity", "Smoothness", "Exponent", "Randomness",
+          "Normalize", "Seed", "Max Depth", "Split Probability", "Density Gradient", "Density Offset",
+          "Noise Scale", "Noise Detail", "Noise Roughness", "Noise Lacunarity", "Noise Offset",
+          "Noise Contrast", "Image Scale", "Image Offset", "Hash", "Traversal"]
+# The Noise and Image densities' inputs (and the Density menu), hidden unless chosen.
+NOISE_AND_IMAGE = ["Image Interpolation", "Image Offset", "Image Scale", "Noise Contrast",
+                   "Noise Detail", "Noise Lacunarity", "Noise Offset", "Noise Roughness",
+                   "Noise Scale"]
 
 
 # The bpy-side functions, in the order they run.
@@ -43,20 +49,24 @@ def test_new_node_is_a_group_with_voronoi_like_sockets(facts):
 def test_settings_read_back_as_set_and_unused_sockets_hide(facts):
     r = facts["settings_round_trip"]
     assert r["4d"] == dict(dimensions="4D", feature="F2_F1", distance="MINKOWSKI", grid="ADAPTIVE",
-                           hash="PCG", traversal="OPTIMAL")
-    assert r["hidden_4d"] == ["Smoothness"]
+                           density="LINEAR", image_interpolation="LINEAR", hash="PCG",
+                           traversal="OPTIMAL")
+    assert r["hidden_4d"] == sorted(["Smoothness", *NOISE_AND_IMAGE])
     assert r["2d"]["dimensions"] == "2D" and r["2d"]["feature"] == "F2_F1"  # 'F2-F1' is an alias
-    assert r["hidden_2d"] == ["Density Gradient", "Density Offset", "Exponent", "Max Depth",
-                              "Smoothness", "Split Probability", "W"]
+    assert r["hidden_2d"] == sorted(["Density", "Density Gradient", "Density Offset", "Exponent",
+                                     "Max Depth", "Smoothness", "Split Probability", "W",
+                                     *NOISE_AND_IMAGE])
     assert r["hidden_outputs_2d"] == ["Radius", "W"]
     # 1D has one distance: the Distance menu hides with the Vector, as in Voronoi.
-    assert r["hidden_1d"] == ["Density Gradient", "Density Offset", "Distance", "Exponent", "Max Depth",
-                              "Smoothness", "Split Probability", "Vector"]
+    assert r["hidden_1d"] == sorted(["Density", "Density Gradient", "Density Offset", "Distance",
+                                     "Exponent", "Max Depth", "Smoothness", "Split Probability",
+                                     "Vector", *NOISE_AND_IMAGE])
     # N-Sphere Radius is Euclidean and has no octaves: Distance (even if Minkowski) and
     # Exponent hide, and the octave inputs; the Radius output shows.
-    assert r["hidden_radius"] == ["Density Gradient", "Density Offset", "Detail", "Distance", "Exponent",
-                                  "Lacunarity", "Max Depth", "Normalize", "Roughness", "Smoothness",
-                                  "Split Probability", "W"]
+    assert r["hidden_radius"] == sorted(["Density", "Density Gradient", "Density Offset", "Detail",
+                                         "Distance", "Exponent", "Lacunarity", "Max Depth",
+                                         "Normalize", "Roughness", "Smoothness",
+                                         "Split Probability", "W", *NOISE_AND_IMAGE])
     assert r["hidden_outputs_radius"] == ["W"]
     assert "Smoothness" not in r["hidden_smooth"] and "Exponent" not in r["hidden_smooth"]
     assert r["normalize_type"] == "NodeSocketBool"
@@ -109,12 +119,13 @@ def test_editor_says_in_header_and_panel_what_renders_while_osl_is_off(facts):
     dropdowns = [entry for entry in r["panel_ok"] if entry[0] == "prop"]
     assert dropdowns == [["prop", "cellular_noise_dimensions", "4D"], ["prop", "cellular_noise_feature", "F1"],
                          ["prop", "cellular_noise_distance", "CHEBYCHEV"], ["prop", "cellular_noise_grid", "ADAPTIVE"],
+                         ["prop", "cellular_noise_density", "LINEAR"],
                          ["prop", "cellular_noise_hash", "MCG"], ["prop", "cellular_noise_traversal", "WORLEY"]]
     assert not any(entry[0] == "operator" and "enable_osl" in entry[1] for entry in r["panel_ok"])
     # The sidebar hides the Distance dropdown as the node hides its socket (1D).
     assert [entry[1] for entry in r["panel_1d"] if entry[0] == "prop"] == [
-        "cellular_noise_dimensions", "cellular_noise_feature", "cellular_noise_grid", "cellular_noise_hash",
-        "cellular_noise_traversal"]
+        "cellular_noise_dimensions", "cellular_noise_feature", "cellular_noise_grid",
+        "cellular_noise_density", "cellular_noise_hash", "cellular_noise_traversal"]
     assert r["feature_items"] == ["F1", "F2", "F3", "F4", "F2_F1", "SMOOTH_F1", "DISTANCE_TO_EDGE",
                                   "N_SPHERE_RADIUS"]
 

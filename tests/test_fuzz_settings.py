@@ -109,12 +109,15 @@ def feature_of(case: dict):
 def output_ranges(case: dict) -> dict:
     """What each case may output: Distance >= 0 but for Smooth F1 (F1 minus the smoothing
     term, negative where points are dense); Color and Random in [0, 1] times the octaves'
-    amplitude sum (at most one per octave: Detail + 1, not normalised)."""
+    amplitude sum (at most one per octave: Detail + 1, not normalised). Under a Blender
+    hash, Smooth F1's Color is Blender's, which subtracts s h (1 - h) / (1 + 3 s) <= 1/16
+    per octave (s <= 1/2, h in 0..1): down to -1/16 of the weight."""
     feature = feature_of(case)
     detail = _given(case, "Detail")
     detail = vocab.DETAIL.default if detail is None else vocab.DETAIL.sanitize(detail)
-    return {"smooth": feature in (None, vocab.FEATURE.code("SMOOTH_F1")),
-            "weight": math.ceil(detail) + 1.0}
+    smooth = feature in (None, vocab.FEATURE.code("SMOOTH_F1"))
+    weight = math.ceil(detail) + 1.0
+    return {"smooth": smooth, "weight": weight, "lowest": -weight / 16.0 if smooth else 0.0}
 
 
 class CaseDrawer:
@@ -276,8 +279,9 @@ def test_every_output_is_finite_and_in_range(renders, render):
         problems = [name for name in OUTPUTS if not np.isfinite(out[name]).all()]
         allowed = output_ranges(case)
         problems += ["Distance < 0"] if (out["Distance"] < 0).any() and not allowed["smooth"] else []
-        problems += [f"{name} outside [0, {allowed['weight']:g}]" for name in ("Color", "Random")
-                     if ((out[name] < 0) | (out[name] > allowed["weight"])).any()]
+        problems += [f"{name} outside [{allowed['lowest']:g}, {allowed['weight']:g}]"
+                     for name in ("Color", "Random")
+                     if ((out[name] < allowed["lowest"]) | (out[name] > allowed["weight"])).any()]
         problems += ["Radius < 0"] if (out["Radius"] < 0).any() else []
         if problems:
             bad.append(f"case {index} {problems}: {json.dumps(case)}")

@@ -8,21 +8,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from addon import vocabulary as vocab
+from generator import emit_osl
 from tests.probe.encoding import settings_of
 from tests.probe.runner import probe
 
-# The shipped shader's parameters, for the test shaders below that stand in for it.
-SIGNATURE = """
-shader cellular_noise(point Vector = P, float W = 0.0, float Scale = 5.0,
-    float Detail = 0.0, float Roughness = 0.5, float Lacunarity = 2.0, float Smoothness = 1.0,
-    float Randomness = 1.0, float Exponent = 0.5, int Normalize = 0, int Seed = 0, int Dimensions = 3,
-    int Feature = 0, int Metric = 0, int Grid = 0, int MaxDepth = 2,
-    float SplitProbability = 0.5, vector DensityGradient = vector(0.0),
-    float DensityOffset = 1.0, int Hash = 0, int Traversal = 0,
+# The shipped shader's parameters (from addon/vocabulary.py, as the generator writes
+# them), for the test shaders below that stand in for it.
+SIGNATURE = (emit_osl._code_constants() + "shader cellular_noise(\n"
+             + "\n".join(emit_osl._parameter_declaration(name) for name in vocab.SHADER_INPUTS)
+             + """
     output float Distance = 0.0, output color Color = color(0.0),
     output point Position = point(0.0), output float OutW = 0.0, output float Radius = 0.0,
     output float Random = 0.0)
-"""
+""")
 
 ECHO_OSL = SIGNATURE + """{
     Distance = Scale;
@@ -56,7 +55,7 @@ def echo_path(tmp_path):
 
 
 def expected_outputs(settings: dict, queries: np.ndarray) -> dict:
-    s = {k: np.float32(v) for k, v in settings.items()}
+    s = {k: np.float32(v) for k, v in settings.items() if not isinstance(v, str)}
     code = s["Seed"] + 16 * (s["Metric"] + 4 * (s["Grid"] + 2 * (s["MaxDepth"] + 8 * (
         s["Hash"] + 2 * s["Traversal"]))))
     position = (np.array([s["Randomness"], s["Exponent"], s["SplitProbability"]], np.float32)

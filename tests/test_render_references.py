@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from renders import compare, figure
+from renders import catalogue, compare, figure
 from renders.bpy_process import REPO, bpy_version, run_bpy
 
 VERSION = "%d.%d" % bpy_version()
@@ -23,7 +23,7 @@ OUT = REPO / "tests" / "out" / "render" / VERSION
 UPDATE = os.environ.get("CELLULAR_UPDATE_REFERENCES") == "1"
 RESOLUTION, SAMPLES, SEED = (128, 96), 4, 0
 BLENDER_ARGV = ["blender", "-b", "--python", "renders/render.py", "--"]
-CASES = [(s, v) for s in figure.SCENES for v in figure.VARIANTS]
+CASES = list(catalogue.STILLS)  # Figure 1's four and the rock's two density variants
 # Tests of the machinery itself; `make update-references` skips them to stay cheap.
 not_when_updating = pytest.mark.skipif(UPDATE, reason="tests the comparison, not references")
 
@@ -149,6 +149,29 @@ def test_comparison_reports_a_changed_grid(rendered, scene):
     comparison = compare.compare_images(rendered / f"{scene}_adaptive.png",
                                         rendered / f"{scene}_uniform.png")
     assert not comparison.passed, f"uniform and adaptive {scene} look alike: {comparison.describe()}"
+
+
+@not_when_updating
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", catalogue.DENSITY_VARIANTS)
+def test_comparison_reports_a_directed_density(rendered, variant):
+    """The Noise and the painted density change the rock's cells (the linear one's
+    picture would pass for them otherwise)."""
+    scene = catalogue.DENSITY_SCENE
+    comparison = compare.compare_images(rendered / f"{scene}_{variant}.png",
+                                        rendered / f"{scene}_adaptive.png")
+    assert not comparison.passed, f"{variant} density looks like the linear one: {comparison.describe()}"
+
+
+@not_when_updating
+@pytest.mark.slow
+def test_density_figure_has_three_captioned_tiles(rendered, tmp_path):
+    scene = catalogue.DENSITY_SCENE
+    stills = [(scene, v) for v in ("adaptive", *catalogue.DENSITY_VARIANTS)]
+    out = figure.compose_row({s: rendered / figure.image_name(*s) for s in stills},
+                             tmp_path / "density.png")
+    width, height = figure.image_size(out)
+    assert width > 3 * RESOLUTION[0] and RESOLUTION[1] + 18 <= height < 2 * RESOLUTION[1]
 
 
 @not_when_updating

@@ -35,7 +35,8 @@ def test_operator_converts_the_selected_voronoi_and_says_so(facts):
 def test_settings_values_and_look_carry_over(facts):
     r = facts["convert_with_operator"]
     assert r["settings"] == dict(dimensions="2D", feature="F1", distance="CHEBYCHEV", grid="UNIFORM",
-                                 hash=HASH, traversal="OPTIMAL")
+                                 hash=HASH, traversal="OPTIMAL", density="LINEAR",
+                                 image_interpolation="LINEAR")
     assert r["normalize"] is True
     expected = {"Scale": 6.5, "Detail": 0.0, "Roughness": 0.7, "Lacunarity": 3.0, "Smoothness": 0.4,
                 "Exponent": 0.25, "Randomness": 0.8}
