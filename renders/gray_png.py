@@ -34,7 +34,7 @@ def brush_strokes(size: int = 256) -> np.ndarray:
     """What a painted mask looks like: a few soft white strokes on black (a band across
     the rock's top, a dab on its side), as Texture Paint's soft brush leaves them."""
     y, x = (np.mgrid[0:size, 0:size] + 0.5) / size
-    strokes = (((0.1, 0.75), (0.9, 0.35), 0.09), ((0.25, 0.2), (0.45, 0.3), 0.07))
+    strokes = (((0.05, 0.85), (0.95, 0.5), 0.12), ((0.3, 0.25), (0.5, 0.3), 0.09))
     value = np.zeros((size, size))
     for (x0, y0), (x1, y1), radius in strokes:
         t = np.clip(((x - x0) * (x1 - x0) + (y - y0) * (y1 - y0))

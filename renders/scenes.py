@@ -36,8 +36,8 @@ ADAPTIVE_INPUTS = {"Max Depth": 2, "Split Probability": 0.5, "Density Offset": 1
 # Texture of the object coordinates, its contrast raised; painted: renders/data/
 # rock_mask.png over the object's X and Y (-1.25..1.25 across the rock onto 0..1).
 DENSITY_INPUTS = {
-    "noise": ("NOISE", {"Max Depth": 2, "Split Probability": 1.0, "Noise Scale": 1.2,
-                        "Noise Detail": 2.0, "Noise Contrast": 3.0}),
+    "noise": ("NOISE", {"Max Depth": 2, "Split Probability": 1.0, "Noise Scale": 1.0,
+                        "Noise Detail": 2.0, "Noise Contrast": 5.0}),
     "painted": ("IMAGE", {"Max Depth": 2, "Split Probability": 1.0, "Image Scale": 0.4,
                           "Image Offset": (0.5, 0.5, 0.0)}),
 }
