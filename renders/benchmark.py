@@ -261,6 +261,7 @@ def markdown(payload: dict) -> str:
         "Performance targets, same run:\n" + report.targets_text(payload["targets"]),
         report.new_features_table(payload["rows"]),
         report.metric_table(payload["rows"]),
+        report.density_table(payload["rows"]),
         report.fallback_table(payload["rows"]),
         "Production scenes (paper Table 2 style): " + payload["scenes_note"],
         report.scene_table(payload["scenes"]) if payload["scenes"] else "",

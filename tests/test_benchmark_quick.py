@@ -57,6 +57,14 @@ def test_quick_benchmark_renders_every_configuration():
             numbers = cells[:len(C.NEW_FEATURE_HASHES) + 1] + cells[-1].split(" / ")
             assert all(math.isfinite(float(c)) for c in numbers), line
     assert "against depth" in proc.stdout
+    densities = proc.stdout.split("Directed densities", 1)[1]
+    for d, f in C.DENSITY_ROWS:
+        for label in ("Noise", "Image"):
+            row = f"| {d}D {C.feature_label(f)}, {label} |"
+            line = next((l for l in densities.splitlines() if l.startswith(row)), None)
+            assert line is not None, f"density row {row} not printed"
+            cells = [c.strip() for c in line.strip().strip("|").split("|")][1:]
+            assert all(math.isfinite(float(c)) for c in cells[:2] + cells[-1][:-2].split(" / ")), line
     targets = proc.stdout.split("Performance targets, same run:\n", 1)[1]
     for label, *_ in report.TARGETS + report.MEASUREMENTS:
         line = next((l for l in targets.splitlines() if l.startswith(f"- {label}: ")), None)

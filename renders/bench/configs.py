@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from addon import vocabulary as vocab
 from renders import catalogue
+from renders.gray_png import ROCK_MASK
 
 FEATURES = ("F1", "F2", "F3", "F4")
 # Row labels of the other features (vocabulary codes) the benchmark times.
@@ -38,7 +39,8 @@ def tiny_percentage(resolution: int) -> int:
     return min(100, -(-TINY_PIXELS * 100 // resolution))
 # The shader settings the configurations vary: inputs of the benchmark's node group.
 CELLULAR_INPUTS = ("Dimensions", "Feature", "Metric", "Exponent", "Traversal", "Hash", "Grid",
-                   "MaxDepth", "SplitProbability", "Detail")
+                   "MaxDepth", "SplitProbability", "Detail", "Density", "NoiseScale",
+                   "NoiseDetail", "ImageScale", "ImageOffset")
 assert set(CELLULAR_INPUTS) <= set(vocab.shader_defaults())
 # What each peer offers: Blender's Voronoi F1/F2 in 2D-4D, MaterialX's
 # mx_worleynoise2d/3d F1-F3 (float, vector2, vector3 outputs).
@@ -125,18 +127,23 @@ def metric_label(metric: str = "EUCLIDEAN", exponent: float | None = None) -> st
 
 def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
                   depth: int = 0, detail: float = 0, core: bool = False,
-                  metric: str = "EUCLIDEAN", exponent: float | None = None) -> str:
+                  metric: str = "EUCLIDEAN", exponent: float | None = None,
+                  density: str = "LINEAR") -> str:
     grid = f" adaptive depth {depth}" if depth else ""
+    if density != "LINEAR":
+        grid += f" {vocab.DENSITY.choice(density).label} density"
     return (f"Cellular {dims}D {feature_label(feature, detail)}{metric_label(metric, exponent)}"
             f" {traversal}{grid} {hash_}" + (" (core variant)" if core else ""))
 
 
 def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
              depth: int = 0, detail: float = 0, core: bool = False,
-             metric: str = "EUCLIDEAN", exponent: float | None = None) -> dict:
+             metric: str = "EUCLIDEAN", exponent: float | None = None,
+             density: str = "LINEAR") -> dict:
     """`core`: run the core variant even where a node would run the uniform one (the
     variant Worley's order runs: optimal ÷ Worley compares orders, not variants).
-    `metric`, `exponent`: addon/vocabulary.py's DISTANCE identifier, Minkowski's exponent."""
+    `metric`, `exponent`: addon/vocabulary.py's DISTANCE identifier, Minkowski's exponent.
+    `density`: the adaptive grid's DENSITY identifier (DENSITY_INPUTS sets it up)."""
     inputs = {"Dimensions": dims, "Feature": feature, "Traversal": TRAVERSALS[traversal],
               "Hash": HASHES[hash_],
               "Grid": vocab.GRID.code("ADAPTIVE" if depth else "UNIFORM")}
@@ -148,8 +155,13 @@ def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "
         inputs.update(Metric=vocab.DISTANCE.code(metric))
         if exponent:
             inputs.update(Exponent=exponent)
+    extra = {}
+    if density != "LINEAR":
+        inputs.update(Density=vocab.DENSITY.code(density), **DENSITY_INPUTS[density])
+        if density == "IMAGE":
+            extra["density_image"] = str(ROCK_MASK)
     return dict(name=cellular_name(dims, feature, traversal, hash_, depth, detail, core, metric,
-                                   exponent),
+                                   exponent, density), **extra,
                 kind="cellular", system="osl", dims=dims, feature=feature, traversal=traversal,
                 hash=hash_, depth=depth, detail=detail, output=output_of(feature), inputs=inputs,
                 metric=metric, exponent=exponent,
@@ -175,6 +187,21 @@ def blender(dims: int, feature: int, system: str, detail: float = 0,
 # (docs/performance.md), ours exact.
 METRIC_CASES = (("MANHATTAN", None), ("CHEBYCHEV", None), ("MINKOWSKI", 0.5), ("MINKOWSKI", 1.5))
 METRIC_DIMS = (2, 3, 4)
+
+
+# The directed densities against the Linear one on the adaptive grid (depth 2, Split
+# Probability 0.5): the Noise Texture's defaults (Scale 5, Detail 2) at cell centres, the
+# rock's painted mask over the planes' object coordinates (about -1..1 across).
+DENSITY_INPUTS = {"NOISE": {"NoiseScale": 5.0, "NoiseDetail": 2.0},
+                  "IMAGE": {"ImageScale": 0.5, "ImageOffset": (0.5, 0.5, 0.0)}}
+DENSITY_ROWS = ((2, 0), (3, 0), (3, 1))  # (dimensions, feature)
+DENSITY_DEPTH = 2
+
+
+def density_configs(nodes: int = 1) -> list[dict]:
+    """Each density (Linear, Noise, Image) on the adaptive grid, DENSITY_ROWS."""
+    return [dict(cellular(d, f, depth=DENSITY_DEPTH, density=density.identifier), nodes=nodes)
+            for d, f in DENSITY_ROWS for density in vocab.DENSITY.choices]
 
 
 def metric_configs(nodes: int = 1) -> list[dict]:
@@ -217,6 +244,8 @@ def noise_configs(nodes: int, nodes_4d: int) -> list[dict]:
     for cfg in new_feature_configs():
         out.append(dict(cfg, nodes=min(nodes, NEW_FEATURE_NODES)))
     out += metric_configs(min(nodes, NEW_FEATURE_NODES))
+    out += [cfg for cfg in density_configs(min(nodes, NEW_FEATURE_NODES))
+            if cfg["name"] not in {c["name"] for c in out}]
     counts = sorted({c["nodes"] for c in out})
     return [_empty(s, n) for s in ("osl", "svm") for n in counts] + out
 

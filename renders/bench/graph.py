@@ -11,6 +11,7 @@ from __future__ import annotations
 import bpy
 
 from addon import osl_compiler
+from addon import vocabulary as vocab
 from addon.fallback import math as node_math
 from renders import cycles_scene
 from renders.bench.configs import BLENDER_FEATURE_IDS, CELLULAR_INPUTS, FEATURES
@@ -50,10 +51,14 @@ _GROUPS: dict = {}  # by kind, or by source file for Cellular Noise
 def _group(cfg: dict):
     kind = cfg["kind"]
     if kind == "cellular":
-        source = cellular_source(cfg)
-        if source not in _GROUPS:
-            _GROUPS[source] = script_group("bench_" + source.stem, source.read_text(), CELLULAR_SETTINGS)
-        return _GROUPS[source]
+        source, image = cellular_source(cfg), cfg.get("density_image", "")
+        if (source, image) not in _GROUPS:
+            group = script_group("bench_" + source.stem, source.read_text(), CELLULAR_SETTINGS)
+            for node in group.nodes:  # the Image density's file: typed on the Script node
+                if node.bl_idname == "ShaderNodeScript":
+                    node.inputs[vocab.DENSITY_IMAGE.parameter].default_value = image
+            _GROUPS[source, image] = group
+        return _GROUPS[source, image]
     if kind not in _GROUPS:
         _GROUPS[kind] = script_group("bench_materialx", worley_source(genosl_include_dir()),
                                      MATERIALX_SETTINGS)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import statistics
 
+from addon import vocabulary as vocab
 from renders.bench import configs as C
 
 # The performance targets: (label, numerator row, denominator row, bound, sense, quantity).
@@ -174,6 +175,30 @@ def metric_table(table_rows: list[dict]) -> str:
     return ("Other metrics, F1, ours ÷ Blender's Voronoi (OSL) with the same metric, net CPU "
             "time\n\n" + markdown_table(["", "ours ns", "Blender ns", "ours ÷ Blender", "bound",
                                            ""], body))
+
+
+def density_table(table_rows: list[dict]) -> str:
+    """What the Noise and the Image density cost over the Linear one, adaptive grid: net ns
+    per query (the rows may have different node counts), their ratio and compile + JIT
+    per node."""
+    by_name = {r["name"]: r for r in table_rows}
+    body = []
+    for d, f in C.DENSITY_ROWS:
+        linear = by_name.get(C.cellular_name(d, f, depth=C.DENSITY_DEPTH))
+        for density in ("NOISE", "IMAGE"):
+            row = by_name.get(C.cellular_name(d, f, depth=C.DENSITY_DEPTH, density=density))
+            if row is None or linear is None:
+                continue
+            body.append([f"{d}D {C.feature_label(f)}, {vocab.DENSITY.choice(density).label}",
+                         _fmt(row["ns_per_query"], 1), _fmt(linear["ns_per_query"], 1),
+                         _fmt(row["ns_per_query"] / linear["ns_per_query"]
+                              if linear["ns_per_query"] > 0 else None),
+                         f"{_per_node_jit(row):.3f} / {_per_node_jit(linear):.3f} s"])
+    if not body:
+        return ""
+    return (f"Directed densities, adaptive grid depth {C.DENSITY_DEPTH}, against the Linear "
+            "density, net CPU time\n\n" + markdown_table(
+                ["", "ns", "Linear ns", "÷ Linear", "compile + JIT per node, this / Linear"], body))
 
 
 def new_features_table(table_rows: list[dict]) -> str:
