@@ -58,3 +58,13 @@ def test_an_image_belongs_to_its_own_group():
     facts = run_bpy_function(f"{SIDE}:two_images_two_groups", timeout=300)
     assert facts["shared_before"] and facts["second_own"] and facts["third_with_second"]
     assert facts["fourth_plain"] and facts["paths"] == ["", "//a.png", "//a.png", ""]
+
+
+def test_the_density_preview_is_a_noise_texture_with_the_density_settings():
+    facts = run_bpy_function(f"{SIDE}:preview_node", timeout=300)
+    assert facts["settings"]["density"] == "NOISE"
+    assert facts["type"] == "ShaderNodeTexNoise" and facts["dimensions"] == "4D"
+    assert facts["fbm"] == "FBM" and facts["normalize"] is True
+    assert facts["vector_from"] == ["Object"] and facts["vector_node"] == ["ShaderNodeTexCoord"]
+    assert facts["values"] == {"Scale": 2.5, "Detail": 3.5, "Roughness": 0.3, "Lacunarity": 2.7,
+                               "W": 0.75}

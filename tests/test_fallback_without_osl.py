@@ -107,6 +107,11 @@ def test_the_sidebar_line_names_what_the_fallback_cannot_show():
     assert "F2 in place of F4" in line and "uniform cells" in line and "PCG" in line
     other = "BLENDER_4" if RUNNING_HASH == "BLENDER_5" else "BLENDER_5"
     assert vocab.HASH.choice(other).label in fallback.differences({"hash": other}, major)
+    # the directed densities: uniform cells there too, and the line says which is missing
+    for density, words in (("NOISE", "no Noise density"), ("IMAGE", "no Image density")):
+        line = fallback.differences({"grid": "ADAPTIVE", "density": density,
+                                     "hash": RUNNING_HASH}, major)
+        assert line == f"Without OSL it shows uniform cells ({words})", line
 
 
 def test_the_group_holds_one_voronoi_per_setting_blender_has_f1_in_smooth_f1():

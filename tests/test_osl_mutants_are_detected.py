@@ -46,6 +46,15 @@ MUTANTS = {
     "n-sphere point": ("radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0)",
                        "radius = sqrt(is_p1 ? nearest.value_0 : nearest.value_1)"),
 }
+MUTANTS.update({
+    # the Noise density read at the cell's corner, not its centre
+    "noise density at the corner": ("(float(cell_x) + 0.5) * size * settings.noise_scale",
+                                    "float(cell_x) * size * settings.noise_scale"),
+    # the density image read with t from the other end (every 2D variant shares the lookup)
+    "image rows flipped": ("float t = top_down ? (h - float(j) - 0.5) / h : (float(j) + 0.5) / h;",
+                           "float t = top_down ? (float(j) + 0.5) / h : (h - float(j) - 0.5) / h;",
+                           "float density_image_texel("),
+})
 SECTION_2D = "// ---- 2D tables"  # where the 2D code starts (after 1D's)
 # 2D, every feature and grid, Worley's order, Manhattan, Minkowski, octaves, and a finely split
 # adaptive grid for Smooth F1
@@ -57,19 +66,31 @@ COMBINATIONS = ([{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(8) fo
                 + [{"Dimensions": 2, "Feature": f, "Metric": 3, "Exponent": 0.5} for f in (0, 3)]
                 + [{"Dimensions": 2, "Feature": f, "Detail": 2.5} for f in (0, 6)]
                 + [{"Dimensions": 2, "Feature": 5, "Grid": 1, "MaxDepth": 3,
-                    "SplitProbability": 0.7, "Scale": 1.0}])
+                    "SplitProbability": 0.7, "Scale": 1.0}]
+                # the directed densities (the image: tests/density_images.py, one per render)
+                + [{"Dimensions": 2, "Feature": f, "Grid": 1, "MaxDepth": 3, "SplitProbability": 0.9,
+                    "Density": density, "NoiseScale": 1.5, "NoiseContrast": 3.0,
+                    "ImageScale": 0.2, "ImageOffset": [0.5, 0.5, 0.0]}
+                   for f in (0, 1) for density in (1, 2)])
+
+
+@pytest.fixture(scope="module")
+def combinations(tmp_path_factory) -> list:
+    from tests.density_images import density_test_image
+    image = str(density_test_image(tmp_path_factory.mktemp("mutants") / "mask.png"))
+    return [{**combo, "DensityImage": image} for combo in COMBINATIONS]
 
 
 @pytest.mark.slow
-def test_the_unmutated_shader_agrees():
+def test_the_unmutated_shader_agrees(combinations):
     """Else every mutant would be "detected"."""
-    result = probe(COMBINATIONS, random_queries(400, seed=5))
+    result = probe(combinations, random_queries(400, seed=5))
     assert sum(int(c.failing.sum()) for c in compare_all(result)) == 0
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("mutant", list(MUTANTS))
-def test_a_corrupted_shader_is_detected(tmp_path, mutant):
+def test_a_corrupted_shader_is_detected(tmp_path, mutant, combinations):
     old, new, after = (*MUTANTS[mutant], SECTION_2D)[:3]
     source = SHADER_PATH.read_text()
     start = source.find(after)
@@ -77,6 +98,6 @@ def test_a_corrupted_shader_is_detected(tmp_path, mutant):
         f"mutation {mutant!r}: {old!r} is no longer in the shader after {after!r}")
     corrupted = tmp_path / "corrupted.osl"
     corrupted.write_text(source[:start] + source[start:].replace(old, new, 1))
-    result = probe(COMBINATIONS, random_queries(400, seed=5), shader_path=corrupted)
+    result = probe(combinations, random_queries(400, seed=5), shader_path=corrupted)
     failing = sum(int(c.failing.sum()) for c in compare_all(result))
     assert failing > 0, f"the agreement test does not notice the {mutant} mutation"

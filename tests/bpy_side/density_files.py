@@ -88,3 +88,25 @@ def two_images_two_groups() -> dict:
             "fourth_plain": fourth.node_tree == first.node_tree,
             "paths": [n.node_tree.get(vocab.DENSITY_IMAGE.tree_key, "")
                       for n in (first, second, third, fourth)]}
+
+
+def preview_node() -> dict:
+    """Add Density Preview on a 4D node with a linked Vector and typed Noise settings."""
+    addon = register_addon()
+    from addon import ui
+    scene, tree, node, _ = cellular_scene(grid="ADAPTIVE", dimensions="4D", density="NOISE")
+    coords = tree.nodes.new("ShaderNodeTexCoord")
+    tree.links.new(coords.outputs["Object"], node.inputs["Vector"])
+    values = {"Noise Scale": 2.5, "Noise Detail": 3.5, "Noise Roughness": 0.3,
+              "Noise Lacunarity": 2.7, "W": 0.75}
+    for name, value in values.items():
+        node.inputs[name].default_value = value
+    noise = ui.add_density_preview(node)
+    vector = noise.inputs["Vector"]
+    return {"type": noise.bl_idname, "dimensions": noise.noise_dimensions,
+            "fbm": getattr(noise, "noise_type", "FBM"), "normalize": getattr(noise, "normalize", True),
+            "vector_from": [link.from_socket.name for link in vector.links],
+            "vector_node": [link.from_node.bl_idname for link in vector.links],
+            "values": {theirs: round(noise.inputs[theirs].default_value, 6)
+                       for theirs in ("Scale", "Detail", "Roughness", "Lacunarity", "W")},
+            "settings": addon.get_settings(node)}
