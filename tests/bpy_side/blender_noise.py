@@ -11,14 +11,10 @@ Called in a fresh bpy process through renders.bpy_process.run_bpy_function.
 """
 from __future__ import annotations
 
-import json
-from pathlib import Path
 
 import bpy
-import numpy as np
 
 from tests.probe import bpy_side as probe_scene
-from tests.probe.encoding import GROUPS
 
 SCRIPT_OUTPUTS = ("Distance", "Color", "Position", "OutW", "Random", "Radius")
 
@@ -68,15 +64,8 @@ def _material(name, image, selector_text, script_text, case):
 
 
 def render(job_dir: str) -> dict:
-    job = Path(job_dir)
-    spec = json.loads((job / "job.json").read_text())
-    lay = spec["layout"]
-    scene = probe_scene.tiles_scene(lay)
-    image = probe_scene.float_image("cn_queries", np.load(job / "queries.npy"))
-    selector_text = probe_scene.text_datablock("probe_select.osl", spec["selector"])
-    script_text = probe_scene.text_datablock("snoise_probe.osl", spec["script"])
-    materials = [_material(f"noise_{i}", image, selector_text, script_text, case)
-                 for i, case in enumerate(spec["cases"])]
-    probe_scene.tiles_object(scene, lay, spec["faces"], materials, len(GROUPS))
-    seconds = probe_scene.render_tiles(scene, lay, job)
-    return {"render_seconds": seconds, "version": list(bpy.app.version[:2])}
+    def materials(spec, image, selector_text):
+        script_text = probe_scene.text_datablock("snoise_probe.osl", spec["script"])
+        return [_material(f"noise_{i}", image, selector_text, script_text, case)
+                for i, case in enumerate(spec["cases"])]
+    return probe_scene.render_job(job_dir, materials)

@@ -11,14 +11,10 @@ Called in a fresh bpy process through renders.bpy_process.run_bpy_function.
 """
 from __future__ import annotations
 
-import json
-from pathlib import Path
 
 import bpy
-import numpy as np
 
 from tests.probe import bpy_side as probe_scene
-from tests.probe.encoding import GROUPS
 
 
 def _socket(sockets, name):
@@ -55,14 +51,6 @@ def _material(name, image, selector_text, voronoi):
 
 
 def render(job_dir: str) -> dict:
-    job = Path(job_dir)
-    spec = json.loads((job / "job.json").read_text())
-    lay = spec["layout"]
-    scene = probe_scene.tiles_scene(lay)
-    image = probe_scene.float_image("cn_queries", np.load(job / "queries.npy"))
-    selector_text = probe_scene.text_datablock("probe_select.osl", spec["selector"])
-    materials = [_material(f"voronoi_{i}", image, selector_text, voronoi)
-                 for i, voronoi in enumerate(spec["voronoi"])]
-    probe_scene.tiles_object(scene, lay, spec["faces"], materials, len(GROUPS))
-    seconds = probe_scene.render_tiles(scene, lay, job)
-    return {"render_seconds": seconds, "version": list(bpy.app.version[:2])}
+    return probe_scene.render_job(job_dir, lambda spec, image, selector_text: [
+        _material(f"voronoi_{i}", image, selector_text, voronoi)
+        for i, voronoi in enumerate(spec["voronoi"])])

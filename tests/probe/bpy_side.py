@@ -36,6 +36,21 @@ def render(job_dir: str) -> dict:
     return {"render_seconds": render_tiles(scene, lay, job)}
 
 
+def render_job(job_dir: str, materials_of) -> dict:
+    """A probe job of other nodes than ours (Blender's Voronoi, its Noise Texture):
+    ``materials_of(spec, image, selector_text)`` makes one material per case from the
+    job's spec, the query image and the selector's Text; renders them as ``render``
+    does."""
+    job = Path(job_dir)
+    spec = json.loads((job / "job.json").read_text())
+    lay = spec["layout"]
+    scene = tiles_scene(lay)
+    image = float_image("cn_queries", np.load(job / "queries.npy"))
+    selector_text = text_datablock("probe_select.osl", spec["selector"])
+    tiles_object(scene, lay, spec["faces"], materials_of(spec, image, selector_text), len(GROUPS))
+    return {"render_seconds": render_tiles(scene, lay, job), "version": list(bpy.app.version[:2])}
+
+
 def tiles_scene(lay):
     """An exact-float Cycles scene of the layout's size."""
     return cycles_scene.configure(cycles_scene.empty_file(), lay["width"], lay["height"], exact=True)
