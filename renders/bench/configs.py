@@ -128,9 +128,10 @@ def metric_label(metric: str = "EUCLIDEAN", exponent: float | None = None) -> st
 def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
                   depth: int = 0, detail: float = 0, core: bool = False,
                   metric: str = "EUCLIDEAN", exponent: float | None = None,
-                  density: str = "LINEAR") -> str:
+                  density: str = "") -> str:
+    """``density``: '' names no density (the Linear one of most rows), else its label."""
     grid = f" adaptive depth {depth}" if depth else ""
-    if density != "LINEAR":
+    if density:
         grid += f" {vocab.DENSITY.choice(density).label} density"
     return (f"Cellular {dims}D {feature_label(feature, detail)}{metric_label(metric, exponent)}"
             f" {traversal}{grid} {hash_}" + (" (core variant)" if core else ""))
@@ -139,11 +140,12 @@ def cellular_name(dims: int, feature: int, traversal: str = "optimal", hash_: st
 def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "PCG",
              depth: int = 0, detail: float = 0, core: bool = False,
              metric: str = "EUCLIDEAN", exponent: float | None = None,
-             density: str = "LINEAR") -> dict:
+             density: str = "") -> dict:
     """`core`: run the core variant even where a node would run the uniform one (the
     variant Worley's order runs: optimal ÷ Worley compares orders, not variants).
     `metric`, `exponent`: addon/vocabulary.py's DISTANCE identifier, Minkowski's exponent.
-    `density`: the adaptive grid's DENSITY identifier (DENSITY_INPUTS sets it up)."""
+    `density`: the adaptive grid's DENSITY identifier (DENSITY_INPUTS sets it up), named
+    in the row; '' the Linear density, unnamed."""
     inputs = {"Dimensions": dims, "Feature": feature, "Traversal": TRAVERSALS[traversal],
               "Hash": HASHES[hash_],
               "Grid": vocab.GRID.code("ADAPTIVE" if depth else "UNIFORM")}
@@ -156,8 +158,8 @@ def cellular(dims: int, feature: int, traversal: str = "optimal", hash_: str = "
         if exponent:
             inputs.update(Exponent=exponent)
     extra = {}
-    if density != "LINEAR":
-        inputs.update(Density=vocab.DENSITY.code(density), **DENSITY_INPUTS[density])
+    if density:
+        inputs.update(Density=vocab.DENSITY.code(density), **DENSITY_INPUTS.get(density, {}))
         if density == "IMAGE":
             extra["density_image"] = str(ROCK_MASK)
     return dict(name=cellular_name(dims, feature, traversal, hash_, depth, detail, core, metric,
@@ -199,7 +201,8 @@ DENSITY_DEPTH = 2
 
 
 def density_configs(nodes: int = 1) -> list[dict]:
-    """Each density (Linear, Noise, Image) on the adaptive grid, DENSITY_ROWS."""
+    """Each density (Linear, Noise, Image) on the adaptive grid, DENSITY_ROWS, named by
+    their density: the Linear rows are the others' baseline in their process."""
     return [dict(cellular(d, f, depth=DENSITY_DEPTH, density=density.identifier), nodes=nodes)
             for d, f in DENSITY_ROWS for density in vocab.DENSITY.choices]
 
@@ -244,8 +247,7 @@ def noise_configs(nodes: int, nodes_4d: int) -> list[dict]:
     for cfg in new_feature_configs():
         out.append(dict(cfg, nodes=min(nodes, NEW_FEATURE_NODES)))
     out += metric_configs(min(nodes, NEW_FEATURE_NODES))
-    out += [cfg for cfg in density_configs(min(nodes, NEW_FEATURE_NODES))
-            if cfg["name"] not in {c["name"] for c in out}]
+    out += density_configs(min(nodes, NEW_FEATURE_NODES))
     counts = sorted({c["nodes"] for c in out})
     return [_empty(s, n) for s in ("osl", "svm") for n in counts] + out
 

@@ -178,21 +178,19 @@ def metric_table(table_rows: list[dict]) -> str:
 
 
 def density_table(table_rows: list[dict]) -> str:
-    """What the Noise and the Image density cost over the Linear one, adaptive grid: net ns
-    per query (the rows may have different node counts), their ratio and compile + JIT
-    per node."""
+    """What the Noise and the Image density cost over the Linear one, adaptive grid, in one
+    process: net ns per query, their ratio and compile + JIT per node."""
     by_name = {r["name"]: r for r in table_rows}
     body = []
     for d, f in C.DENSITY_ROWS:
-        linear = by_name.get(C.cellular_name(d, f, depth=C.DENSITY_DEPTH))
+        linear = by_name.get(C.cellular_name(d, f, depth=C.DENSITY_DEPTH, density="LINEAR"))
         for density in ("NOISE", "IMAGE"):
             row = by_name.get(C.cellular_name(d, f, depth=C.DENSITY_DEPTH, density=density))
             if row is None or linear is None:
                 continue
             body.append([f"{d}D {C.feature_label(f)}, {vocab.DENSITY.choice(density).label}",
                          _fmt(row["ns_per_query"], 1), _fmt(linear["ns_per_query"], 1),
-                         _fmt(row["ns_per_query"] / linear["ns_per_query"]
-                              if linear["ns_per_query"] > 0 else None),
+                         _fmt(_ratio(row, linear)),
                          f"{_per_node_jit(row):.3f} / {_per_node_jit(linear):.3f} s"])
     if not body:
         return ""
