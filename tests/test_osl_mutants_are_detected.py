@@ -20,8 +20,11 @@ MUTANTS = {
                           "        4194323, 4202522, 65563, 4206602, 61451,",
                           "int region_order_2d(int i)\n{\n    int table[160] = {\n"
                           "        4194323, 4202522, 65563, 4206602, 4206602,"),
-    "stop condition": (": neighbor_gap_2d(settings, query, offset_x, offset_y);",
-                       ": 2.0 * neighbor_gap_2d(settings, query, offset_x, offset_y);"),
+    "stop condition": ("= neighbor_gap_2d(settings, query, offset_x, offset_y);",
+                       "= 2.0 * neighbor_gap_2d(settings, query, offset_x, offset_y);"),
+    # a neighbor's gap computed from its offset: the far side of a negative slab's cell
+    "gap of a slab": ("local - float(offset + 1)) * size", "local - float(offset)) * size",
+                      "float gap_term("),
     # Worley's order skips ring 2 once F_n is within its gap (made 4 times too eager)
     "worley ring 2": ("<= query.ring2_gap) {", "<= 4.0 * query.ring2_gap) {"),
     # the rings entered only when F_n exceeds the bound of everything outside (too high)
