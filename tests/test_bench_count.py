@@ -90,3 +90,25 @@ def test_every_case_is_one_configuration_beside_blenders_with_its_metric():
         peer = by_name[C.blender_counterpart(cfg)]
         assert (peer["metric"], peer["exponent"], peer["dims"]) == (
             cfg["metric"], cfg["exponent"], cfg["dims"])
+
+
+def test_a_variant_is_counted_beside_ours_against_the_same_blender_row(tmp_path):
+    """--variant LABEL=FILE: a prototype's row after ours, running FILE, netted of the same
+    empty shader and divided by the same Blender row; the ratio table names it."""
+    prototype = tmp_path / "prototype.osl"
+    prototype.write_text("shader prototype() {}\n")
+    configs = K.case_configs(K.QUICK_CASES[:1], 1, 1, variants={"proto": str(prototype)})
+    names = [c["name"] for c in configs]
+    assert names.index(OURS + " [proto]") == names.index(OURS) + 1
+    variant = configs[names.index(OURS + " [proto]")]
+    assert variant["source"] == str(prototype) and variant["variant_of"] == OURS
+    # invented counts: each row's total over the empty shader's, per query of 10
+    totals = {EMPTY: 1000, OURS: 3000, OURS + " [proto]": 2000, BLENDER: 5000}
+    counts = {name: {render: {e: totals[name] for e in K.EVENTS}
+                     for render in (K.MEASURED, K.REPEAT)} for name in names}
+    rows = {r["name"]: r for r in K.rows(configs, counts, 10)}
+    assert rows[OURS + " [proto]"]["per_query"]["Ir"] == 100
+    assert rows[OURS + " [proto]"]["vs_blender"]["Ir"] == 100 / 400
+    assert rows[OURS]["vs_blender"]["Ir"] == 200 / 400
+    table = K.ratio_table(list(rows.values()))
+    assert "| 2D F1 [proto] | 0.25 |" in table and "| 2D F1 | 0.50 |" in table

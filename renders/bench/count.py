@@ -2,6 +2,7 @@
 
     .venv/bin/python -m renders.bench.count [--quick] [--only TEXT] [--json]
                                             [--resolution N] [--samples N] [--nodes N] [--nodes-4d N]
+                                            [--variant LABEL=FILE ...]
 
 Times on a shared machine move by 2-4x between runs; instruction and branch counts do
 not. Callgrind (valgrind) runs one bpy process with Cycles on the CPU, OSL and one
@@ -89,15 +90,18 @@ def callgrind_args(out_file: Path) -> list[str]:
             f"--callgrind-out-file={out_file}"]
 
 
-def case_configs(cases, nodes: int, nodes_4d: int, only: list[str] = ()) -> list[dict]:
+def case_configs(cases, nodes: int, nodes_4d: int, only: list[str] = (),
+                 variants: dict[str, str] | None = None) -> list[dict]:
     """The speed table's configurations of `cases` (ours and Blender's Voronoi under
-    OSL), selected like make bench's --only, after the empty shader they are netted of."""
+    OSL), selected like make bench's --only, after the empty shader they are netted of;
+    after each of ours, a copy per variant (label -> OSL file) counted in the same process."""
     wanted = {C.empty_name("osl", nodes_4d if case[0] == 4 else nodes) for case in cases}
     for d, f, metric, exponent in cases:
         wanted |= {C.cellular_name(d, f, metric=metric, exponent=exponent),
                    C.blender_name(d, f, metric=metric, exponent=exponent)}
     every = C.noise_configs(nodes, nodes_4d)
-    out = [c for c in select(every, list(only)) if c["name"] in wanted]
+    out = C.with_variants([c for c in select(every, list(only)) if c["name"] in wanted],
+                          variants or {})
     assert len({c["name"] for c in out}) == len(out), "counts are kept by name: one each"
     return out
 
@@ -152,6 +156,8 @@ def rows(configs: list[dict], counts: dict, queries_per_node: int) -> list[dict]
         out.append(dict(name=cfg["name"], kind=cfg["kind"], dims=cfg["dims"],
                         feature=cfg["feature"], metric=cfg.get("metric", "EUCLIDEAN"),
                         exponent=cfg.get("exponent"), nodes=cfg["nodes"],
+                        variant=cfg["name"][len(cfg["variant_of"]):].strip()
+                        if "variant_of" in cfg else "",
                         renders=counts[cfg["name"]],
                         per_query={e: (measured[e] - base[e]) / queries for e in EVENTS}))
     blender = {_case(r): r for r in out if r["kind"] == "blender"}
@@ -188,7 +194,8 @@ def counts_table(table_rows: list[dict]) -> str:
 
 def ratio_table(table_rows: list[dict]) -> str:
     header = ["Ours ÷ Blender's Voronoi (OSL)"] + list(EVENTS)
-    body = [[f"{r['dims']}D {C.FEATURES[r['feature']]}{C.metric_label(r['metric'], r['exponent'])}"]
+    body = [[f"{r['dims']}D {C.FEATURES[r['feature']]}{C.metric_label(r['metric'], r['exponent'])}"
+             + (f" {r['variant']}" if r.get("variant") else "")]
             + [_fmt(r["vs_blender"][e]) for e in EVENTS]
             for r in table_rows if r.get("vs_blender")]
     return markdown_table(header, body)
@@ -211,8 +218,8 @@ def describe(spec: dict, payload: dict) -> str:
             f"{payload['wall_s']:.0f} s.")
 
 
-def measure(spec: dict, cases, only: list[str]) -> dict:
-    configs = case_configs(cases, spec["nodes"], spec["nodes_4d"], only)
+def measure(spec: dict, cases, only: list[str], variants: dict[str, str] | None = None) -> dict:
+    configs = case_configs(cases, spec["nodes"], spec["nodes_4d"], only, variants)
     start = time.perf_counter()
     counts, blender = count(configs, spec["resolution"], spec["samples"])
     table_rows = rows(configs, counts, spec["resolution"] ** 2 * spec["samples"])
@@ -241,7 +248,19 @@ def parse_args(argv=None):
                     "of Blender's Voronoi, 2D-4D (renders/bench/configs.py: METRIC_CASES)")
     ap.add_argument("--json", action="store_true", help="print JSON (every render's counts) "
                     "instead of markdown")
-    return ap.parse_args(argv)
+    ap.add_argument("--variant", action="append", default=[], metavar="LABEL=FILE",
+                    help="also count every selected Cellular Noise row with this OSL file, in "
+                    "the same process, as a row named '... [LABEL]' (repeatable; for prototypes)")
+    args = ap.parse_args(argv)
+    try:
+        args.variants = {label: str(Path(path).resolve()) for label, path in
+                         (v.split("=", 1) for v in args.variant)}
+    except ValueError:
+        ap.error("--variant takes LABEL=FILE")
+    for label, path in args.variants.items():
+        if not Path(path).is_file():
+            ap.error(f"--variant {label}: no file {path}")
+    return args
 
 
 def main(argv=None) -> int:
@@ -254,7 +273,7 @@ def main(argv=None) -> int:
               f"{args.only}", file=sys.stderr)
         return 2
     try:
-        payload = measure(spec, cases, args.only)
+        payload = measure(spec, cases, args.only, args.variants)
     except ValgrindMissing as err:
         print("error: " + str(err), file=sys.stderr)
         return 2
