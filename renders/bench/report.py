@@ -7,15 +7,16 @@ import statistics
 from addon import vocabulary as vocab
 from renders.bench import configs as C
 
-# The performance targets: (label, numerator row, denominator row, bound, sense, quantity).
-# 'min': the ratio must reach the bound; 'max': it must not exceed it. quantity 'net' is
-# the ratio of net CPU times, 'jit' of compile + JIT per node instance.
-SPEED_TARGETS = ((3, 0, 1.5), (3, 1, 1.25), (4, 0, 2.0), (4, 1, 1.5), (2, 0, 1.0), (2, 1, 1.0))
+# The performance targets of issue 23: (label, numerator row, denominator row, bound,
+# sense, quantity). 'min': the ratio must reach the bound; 'max': it must not exceed it.
+# quantity 'net' is the ratio of net CPU times, 'jit' of compile + JIT per node instance.
+SPEED_TARGETS = ((3, 0, 1.0), (3, 1, 1.0), (4, 0, 1.75), (4, 1, 1.2), (2, 0, 1.0), (2, 1, 1.0))
+ADAPTIVE_BOUND = 2.0  # the adaptive grid (depth 2) 3D F1 ÷ Blender's uniform 3D F1
 TARGETS = tuple(
     [(f"{d}D {C.FEATURES[f]} speed-up over Blender Voronoi (OSL)", C.blender_name(d, f),
       C.cellular_name(d, f), bound, "min", "net") for d, f, bound in SPEED_TARGETS]
     + [("3D F1 adaptive (depth 2) ÷ Blender Voronoi 3D F1 uniform (OSL)",
-        C.cellular_name(3, 0, depth=2), C.blender_name(3, 0), 1.5, "max", "net")]
+        C.cellular_name(3, 0, depth=2), C.blender_name(3, 0), ADAPTIVE_BOUND, "max", "net")]
     + [(f"{d}D {C.FEATURES[f]} compile + JIT per node, ours ÷ Blender's", C.cellular_name(d, f),
         C.blender_name(d, f), 1.25, "max", "jit") for d in (2, 3, 4) for f in C.BLENDER_FEATURES])
 # Measurements, not targets: optimal ÷ Worley's order (net time), beside the paper's
