@@ -69,14 +69,7 @@ def parse_args(argv=None):
                     "in the same process, as a row named '... [LABEL]' (repeatable; "
                     "for ablations)")
     args = ap.parse_args(argv)
-    try:
-        args.variants = {label: str(Path(path).resolve()) for label, path in
-                         (v.split("=", 1) for v in args.variant)}
-    except ValueError:
-        ap.error("--variant takes LABEL=FILE")
-    for label, path in args.variants.items():
-        if not Path(path).is_file():
-            ap.error(f"--variant {label}: no file {path}")
+    args.variants = C.variant_files(ap, args.variant)
     return args
 
 

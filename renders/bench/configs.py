@@ -14,6 +14,8 @@ A configuration is a dict (it travels to the bpy worker as JSON):
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 from addon import vocabulary as vocab
 from renders import catalogue
 from renders.gray_png import ROCK_MASK
@@ -81,6 +83,20 @@ def _empty(system: str, nodes: int) -> dict:
 
 
 TARGET_PROCESS_SUFFIX = " (target rows)"
+
+
+def variant_files(ap, values: list[str]) -> dict[str, str]:
+    """--variant LABEL=FILE values as label -> absolute path; an argparse error (through
+    `ap`) for a value without '=' or a missing file."""
+    try:
+        variants = {label: str(Path(path).resolve()) for label, path in
+                    (v.split("=", 1) for v in values)}
+    except ValueError:
+        ap.error("--variant takes LABEL=FILE")
+    for label, path in variants.items():
+        if not Path(path).is_file():
+            ap.error(f"--variant {label}: no file {path}")
+    return variants
 
 
 def with_variants(configs: list[dict], variants: dict[str, str]) -> list[dict]:
