@@ -107,7 +107,8 @@ def with_variants(configs: list[dict], variants: dict[str, str]) -> list[dict]:
         out.append(cfg)
         if cfg["kind"] == "cellular":
             out += [dict(cfg, name=f"{cfg['name']} [{label}]", source=path,
-                         variant_of=cfg["name"]) for label, path in variants.items()]
+                         variant_of=cfg["name"], variant_label=f"[{label}]")
+                    for label, path in variants.items()]
     return out
 
 

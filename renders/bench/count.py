@@ -156,8 +156,7 @@ def rows(configs: list[dict], counts: dict, queries_per_node: int) -> list[dict]
         out.append(dict(name=cfg["name"], kind=cfg["kind"], dims=cfg["dims"],
                         feature=cfg["feature"], metric=cfg.get("metric", "EUCLIDEAN"),
                         exponent=cfg.get("exponent"), nodes=cfg["nodes"],
-                        variant=cfg["name"][len(cfg["variant_of"]):].strip()
-                        if "variant_of" in cfg else "",
+                        variant=cfg.get("variant_label", ""),
                         renders=counts[cfg["name"]],
                         per_query={e: (measured[e] - base[e]) / queries for e in EVENTS}))
     blender = {_case(r): r for r in out if r["kind"] == "blender"}
