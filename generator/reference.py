@@ -335,10 +335,18 @@ def _search_one(P, q, worley, exact, T, B, S):
     _candidate(P, q, cell, level, B)
     _canonical_frame(P, u, perm, signs, a, frame)
 
-    # 2. the radius-2 neighborhood at the leaf level, but where the rings enumerate the
-    # cells from ring 1 (metrics.star_walk)
+    # 2. the radius-2 neighborhood at the leaf level, but where the window replaces it
+    # (metrics.window_walk) or the rings enumerate the cells from ring 1 (star_walk)
     star = exact and not worley and metrics.star_walk(P)
-    if worley:
+    window = not worley and metrics.window_walk(P)
+    if window:  # the 3^d window, x fastest, offsets 0, 1, -1 per axis: own leaf first
+        for i in range(1, 3 ** d):
+            digits = i
+            for k in range(d):
+                x[k] = cell[k] + (digits % 3 if digits % 3 < 2 else -1)
+                digits //= 3
+            _visit_cell(P, q, x, 0, identity_order, identity_frame, B, path, next_child)
+    elif worley:
         for nid in worley_order:
             gap = 0.0
             for k in range(d):  # the gap to the neighbor's box, in leaf sizes, then in cells
@@ -382,18 +390,55 @@ def _search_one(P, q, worley, exact, T, B, S):
             corners = min(metrics.add_axis(P, corners, (1.0 + u[k]) * size),
                           metrics.add_axis(P, corners, (2.0 - u[k]) * size))
         outside = min(outside, corners)
-    if not star and (not exact or best[P.n - 1] <= outside):
+    if not exact or not (star or window or best[P.n - 1] > outside):
         return
     ctx[PHASE] = 1
     m0 = 1.0
     for k in range(d):
         cell[k] = np.int64(np.floor(q[k]))
         m0 = min(m0, min(q[k] - cell[k], 1.0 - (q[k] - cell[k])))
-    for r in range(1 if star else 0, P.ring_limit + 1):
+    if window:  # the rest of the 5^d block, then the rings from ring 3
+        if best[P.n - 1] <= metrics.from_chebychev(P, 1.0 + m0):
+            return
+        _block_rest(P, q, cell, u, identity_order, identity_frame, B, path, next_child, x,
+                    offset, d - 1, 0.0)
+    for r in range(1 if star else (3 if window else 0), P.ring_limit + 1):
         if r >= 1 and best[P.n - 1] <= metrics.from_chebychev(P, r - 1 + m0):
             return
-        _ring(P, q, cell, r, level == 0 and not star, identity_order, identity_frame, B, path,
-              next_child, x, offset)
+        _ring(P, q, cell, r, level == 0 and not (star or window), identity_order,
+              identity_frame, B, path, next_child, x, offset)
+
+
+@njit(cache=True)
+def _block_offset(step, u):
+    """Offset of an axis' step in the 5^d block around the window: 0, 1 and -1 (the
+    query's nearer side first: u >= 0.5 is +1), then 2 and -2 likewise, gaps ascending."""
+    near = 1 if u >= 0.5 else -1
+    return ((step + 1) >> 1) * (near if step & 1 else -near)
+
+
+@njit(cache=True)
+def _block_rest(P, q, cell, u, child_order, frame, B, path, next_child, x, o, k, partial):
+    """After the window (metrics.window_walk): the level-0 cells of the 5^d block outside
+    it, axis k and those below it, as the OSL's visit_block_rest: each axis' steps
+    (_block_offset) in order, an axis left once the gaps so far reach F_n (partial: those
+    of the axes above k)."""
+    best = B[0]
+    for step in range(5):
+        o[k] = _block_offset(step, u[k])
+        x[k] = cell[k] + o[k]
+        value = metrics.add_axis(P, partial, metrics.axis_gap(u[k], o[k], 1.0))
+        if value >= best[P.n - 1]:
+            return  # the later offsets of this axis are no nearer
+        if k > 0:
+            _block_rest(P, q, cell, u, child_order, frame, B, path, next_child, x, o, k - 1,
+                        value)
+            continue
+        far = False
+        for i in range(P.d):
+            far = far or abs(o[i]) == 2
+        if far:
+            _visit_cell(P, q, x, 0, child_order, frame, B, path, next_child)
 
 
 @njit(cache=True)
@@ -405,7 +450,8 @@ def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child,
     happens on its positive side (box_value sums in the same order, and F_n only shrinks,
     so this skips only cells whose boxes are no nearer than F_n, as the OSL's
     next_ring_cell does). inner_visited: the query's leaf is level 0, so its radius-2
-    neighborhood (without the corners) was visited already."""
+    neighborhood (without the corners) was visited already (not by the window or star
+    walks, which visit no neighborhood)."""
     d = P.d
     best = B[0]
     partial = np.zeros(MAX_D + 1)  # partial[k]: value of the gaps on axes k..d-1

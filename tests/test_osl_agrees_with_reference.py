@@ -96,6 +96,12 @@ def combinations() -> list:
                        "Grid": 0, "Seed": dim + feature})
     combos.append({"Dimensions": 3, "Feature": 1, "Metric": 3, "Exponent": 0.6, "Grid": 0,
                    "Randomness": 0.0})
+    # Manhattan on the uniform grid visits the 3^d window in a fixed order, own cell first
+    # (generator/metrics.py: window_walk): every point on its cell's centre, where the
+    # order decides the ties
+    for dim in (2, 4):
+        combos.append({"Dimensions": dim, "Feature": 1, "Metric": 1, "Grid": 0,
+                       "Randomness": 0.0, "Seed": 20 + dim})
     for dim, feature, hash_name in itertools.product(
             dims, [c.code for c in vocab.FEATURE.choices], ("BLENDER_5", "BLENDER_4")):
         combos.append({"Dimensions": dim, "Feature": feature, "Hash": vocab.HASH.code(hash_name),

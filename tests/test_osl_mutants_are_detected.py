@@ -33,6 +33,11 @@ MUTANTS = {
     # the gaps still shrink toward the query)
     "ring axis cut": ("                if (walk.ring_x > 0)\n                    walk.ring_x = walk.ring;",
                       "                if (walk.ring_x > -walk.ring - 1)\n                    walk.ring_x = walk.ring;"),
+    # Manhattan's block (metrics.window_walk): x's far side never stepped to, and the rest
+    # of the block skipped while F_n still reaches ring 2
+    "block offsets": ("((step_x & 1) ? near_x : -near_x)", "((step_x & 1) ? near_x : near_x)"),
+    "window exit": ("<= chebychev_bound(settings, 1.0 + query.margin))",
+                    "<= chebychev_bound(settings, 2.0 + query.margin))"),
     # the query's region: which row of the per-region order it reads
     "region row": ("query.row = (rank_code * 4 + query.flip_x + 2 * query.flip_y)",
                    "query.row = (rank_code * 4 + query.flip_y + 2 * query.flip_x)"),

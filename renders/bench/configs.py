@@ -224,14 +224,17 @@ def density_configs(nodes: int = 1) -> list[dict]:
             for d, f in DENSITY_ROWS for density in vocab.DENSITY.choices]
 
 
-def metric_configs(nodes: int = 1) -> list[dict]:
-    """F1 under each metric of METRIC_CASES, ours and Blender's Voronoi (OSL), 2D-4D."""
+def metric_configs(nodes: int = 1, nodes_4d: int = 1) -> list[dict]:
+    """F1 under each metric of METRIC_CASES, ours and Blender's Voronoi (OSL), 2D-4D, with
+    the main table's node counts (one 2D node's time is within the host's noise of the
+    empty shader's)."""
     out = []
     for d in METRIC_DIMS:
         for metric, exponent in METRIC_CASES:
-            out += [cellular(d, 0, metric=metric, exponent=exponent),
-                    blender(d, 0, "osl", metric=metric, exponent=exponent)]
-    return [dict(c, nodes=nodes) for c in out]
+            out += [dict(c, nodes=nodes_4d if d == 4 else nodes)
+                    for c in (cellular(d, 0, metric=metric, exponent=exponent),
+                              blender(d, 0, "osl", metric=metric, exponent=exponent))]
+    return out
 
 
 def materialx(dims: int, feature: int) -> dict:
@@ -263,7 +266,7 @@ def noise_configs(nodes: int, nodes_4d: int) -> list[dict]:
         cfg["nodes"] = nodes_4d if cfg["dims"] == 4 else nodes
     for cfg in new_feature_configs():
         out.append(dict(cfg, nodes=min(nodes, NEW_FEATURE_NODES)))
-    out += metric_configs(min(nodes, NEW_FEATURE_NODES))
+    out += metric_configs(nodes, nodes_4d)
     out += density_configs(min(nodes, NEW_FEATURE_NODES))
     counts = sorted({c["nodes"] for c in out})
     return [_empty(s, n) for s in ("osl", "svm") for n in counts] + out
