@@ -3,7 +3,7 @@ PY   := .venv/bin/python
 PY45 := .venv-bpy45/bin/python
 ARGS ?=
 
-.PHONY: venv generate check package test test-eevee test-slurm test-exhaustive render update-references bench bench-count farm clean
+.PHONY: venv generate check package test test-eevee test-bench45 test-slurm test-exhaustive render update-references bench bench-count farm clean
 
 venv:
 	@bash scripts/setup_env.sh
@@ -34,6 +34,11 @@ test: venv check package
 test-eevee: venv package
 	$(PY) -m pytest tests/test_fallback_without_osl.py -m eevee
 	$(PY45) -m pytest tests/test_fallback_without_osl.py -m eevee
+
+# The quick benchmark under bpy 4.5 (a minute; make test runs it under 5.3): out of make
+# test's second pass to keep make test near 15 minutes. .ci/run runs it.
+test-bench45: venv
+	$(PY45) -m pytest tests/test_benchmark_quick.py -m bench45
 
 # The farm through a real one-node Slurm cluster against the local pool (root, Debian's
 # slurm-wlm and munge, which setup_env.sh installs): two minutes. .ci/run runs it.

@@ -32,7 +32,7 @@ def _table_rows(markdown: str) -> dict[str, list[str]]:
     return rows
 
 
-@pytest.mark.bpy45
+@pytest.mark.bench45
 @pytest.mark.slow
 def test_quick_benchmark_renders_every_configuration():
     proc = subprocess.run([sys.executable, "-m", "renders.benchmark", "--quick"],

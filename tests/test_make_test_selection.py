@@ -29,6 +29,15 @@ def test_the_bpy45_pass_leaves_out_eevee_and_exhaustive_tests():
     assert _collected("bpy45 and (eevee or exhaustive)")
 
 
+def test_the_bpy45_pass_leaves_the_quick_benchmark_to_its_target_and_ci_runs_it():
+    makefile = (REPO / "Makefile").read_text()
+    expression = re.search(r"^BPY45_TESTS := (.+)$", makefile, flags=re.M).group(1)
+    assert _collected("bench45"), "no bench45 test: the check below proves nothing"
+    assert _collected(f"({expression}) and bench45") == []
+    assert re.search(r"^test-bench45:.*\n\t\$\(PY45\) -m pytest .* -m bench45$", makefile, flags=re.M)
+    assert re.search(r"^make test-bench45$", (REPO / ".ci" / "run").read_text(), flags=re.M)
+
+
 def test_the_first_pass_leaves_out_the_own_targets_tests_and_ci_runs_them():
     ini = (REPO / "pytest.ini").read_text()
     expression = re.search(r'^addopts = .*-m "([^"]+)"', ini, flags=re.M).group(1)
