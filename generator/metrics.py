@@ -17,7 +17,7 @@ for Euclidean, the sum of |x|^p for Minkowski, the distance itself for the other
 - ``star_walk``: whether the search enumerates the cells by the rings alone: a ball that
   is a star along the axes (p < 1) on the uniform grid in 3D and 4D;
 - ``window_walk``: whether the search visits the 3^d window straight through, then the
-  rings from ring 2 (Manhattan on the uniform grid, 2D-4D).
+  rest of the 5^d block and the rings from ring 3 (Manhattan on the uniform grid, 2D-4D).
 Adding a metric takes a choice in vocabulary.DISTANCE and its branches here (in Python;
 the shader's are in osl/src/metric_axis.osl.j2 and metric.osl.j2).
 
@@ -75,8 +75,9 @@ def star_walk(P):
 # loosely: on the uniform grid its walk box-tests most of the radius-2 neighborhood before
 # it may stop (2D F1: 38.6 conditional branches a query, Blender's 3). Where so, the walk
 # visits the 3^d window around the query's cell straight through, as Blender's Voronoi
-# does, and then, exact, the rings from ring 2, which end at once unless F_n exceeds the
-# Chebychev distance to ring 2 (docs/performance.md).
+# does, and only when F_n exceeds the Chebychev distance to ring 2 the rest of the 5^d
+# block (each axis' offsets in gap order, cut at F_n), then the rings from ring 3
+# (docs/performance.md).
 WINDOW_WALK_DIMENSIONS = 2
 
 
