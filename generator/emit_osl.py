@@ -403,7 +403,7 @@ def _constants() -> str:
         ("TWO_PASS_QUERY", 2, "a second query at the nearest point (N-Sphere Radius)"),
         ("BLENDER_EDGE_SEPARATION", "1e-4", "Blender's Distance to Edge skips points this close"),
         ("BOX_TEST_EXPONENT", repr(metrics.BOX_TEST_EXPONENT), "box-test every neighbor up to this p"),
-        ("STAR_WALK_DIMENSIONS", metrics.STAR_WALK_DIMENSIONS, "p < 1: the rings alone from 3D"),
+        ("STAR_WALK_DIMENSIONS", metrics.STAR_WALK_DIMENSIONS, "p < 1: one block, no order, from 2D"),
         ("WINDOW_WALK_DIMENSIONS", metrics.WINDOW_WALK_DIMENSIONS, "Manhattan: the 3^d window from 2D"),
     ] + [(f"NEIGHBORS_{d}D", tables(d).n_neighbors, "size of the radius-2 neighborhood" if d == 2 else "")
          for d in DIMENSIONS] + [

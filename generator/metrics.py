@@ -14,8 +14,9 @@ for Euclidean, the sum of |x|^p for Minkowski, the distance itself for the other
 - ``exponent``: the metric's p;
 - ``box_tests_neighbors``: whether the optimal order also box-tests the neighbors between
   its primary ones (p <= BOX_TEST_EXPONENT);
-- ``star_walk``: whether the search enumerates the cells by the rings alone: a ball that
-  is a star along the axes (p < 1) on the uniform grid in 3D and 4D;
+- ``star_walk``: whether the search enumerates the cells as one block out to the ring
+  limit, each axis' offsets in gap order: a ball that is a star along the axes (p < 1) on
+  the uniform grid, 2D-4D;
 - ``window_walk``: whether the search visits the 3^d window straight through, then the
   rest of the 5^d block and the rings from ring 3 (Manhattan on the uniform grid, 2D-4D).
 Adding a metric takes a choice in vocabulary.DISTANCE and its branches here (in Python;
@@ -57,12 +58,13 @@ def box_tests_neighbors(P):
 
 
 # For p < 1 the cells that can hold a nearer point lie along the axes, few of the radius-2
-# neighborhood's (608 in 4D, each box-tested): on the uniform grid in 3D and 4D the
-# optimal order's walk then leaves the neighborhood out, and the exactness rings, which
-# step through the cells axis by axis and stop an axis once its gap reaches F_n,
-# enumerate them from ring 1 (F1 at p = 0.5, one process: 3D 959 -> 618 ns, 4D 13,063 ->
-# 4,723; in 2D, 20 neighbors, 129 -> 172: not there).
-STAR_WALK_DIMENSIONS = 3
+# neighborhood's (608 in 4D, each box-tested): on the uniform grid from 2D the search then
+# visits the own cell, and the block of cells out to the ring limit axis by axis, each
+# axis' offsets in the order of their gaps (0, the nearer side's 1, -1, 2, ...) and cut at
+# the first whose gaps so far reach F_n, so it steps along the star's arms (3D F1 at
+# p = 0.5: 23 cells a query, Blender's window 27; 3,162 instructions, ring by ring from
+# ring 1 7,619; docs/performance.md).
+STAR_WALK_DIMENSIONS = 2
 
 
 @njit(cache=True)

@@ -336,7 +336,7 @@ def _search_one(P, q, worley, exact, T, B, S):
     _canonical_frame(P, u, perm, signs, a, frame)
 
     # 2. the radius-2 neighborhood at the leaf level, but where the window replaces it
-    # (metrics.window_walk) or the rings enumerate the cells from ring 1 (star_walk)
+    # (metrics.window_walk) or one block enumerates the cells (star_walk)
     star = exact and not worley and metrics.star_walk(P)
     window = not worley and metrics.window_walk(P)
     if window:  # the 3^d window, x fastest, offsets 0, 1, -1 per axis: own leaf first
@@ -397,47 +397,53 @@ def _search_one(P, q, worley, exact, T, B, S):
     for k in range(d):
         cell[k] = np.int64(np.floor(q[k]))
         m0 = min(m0, min(q[k] - cell[k], 1.0 - (q[k] - cell[k])))
+    if star:  # every cell out to the ring limit whose box is nearer than F_n, axis by axis
+        _block(P, q, cell, u, np.int64(1), np.int64(2 * P.ring_limit + 1), identity_order, identity_frame, B,
+               path, next_child, x, offset, d - 1, 0.0)
+        return
     if window:  # the rest of the 5^d block, then the rings from ring 3
         if best[P.n - 1] <= metrics.from_chebychev(P, 1.0 + m0):
             return
-        _block_rest(P, q, cell, u, identity_order, identity_frame, B, path, next_child, x,
-                    offset, d - 1, 0.0)
-    for r in range(1 if star else (3 if window else 0), P.ring_limit + 1):
+        _block(P, q, cell, u, np.int64(3), np.int64(5), identity_order, identity_frame, B, path, next_child, x,
+               offset, d - 1, 0.0)
+    for r in range(3 if window else 0, P.ring_limit + 1):
         if r >= 1 and best[P.n - 1] <= metrics.from_chebychev(P, r - 1 + m0):
             return
-        _ring(P, q, cell, r, level == 0 and not (star or window), identity_order,
+        _ring(P, q, cell, r, level == 0 and not window, identity_order,
               identity_frame, B, path, next_child, x, offset)
 
 
 @njit(cache=True)
 def _block_offset(step, u):
-    """Offset of an axis' step in the 5^d block around the window: 0, 1 and -1 (the
-    query's nearer side first: u >= 0.5 is +1), then 2 and -2 likewise, gaps ascending."""
+    """Offset of an axis' step in a block around the query's cell: 0, 1 and -1 (the query's
+    nearer side first: u >= 0.5 is +1), then 2 and -2 likewise, and so on: gaps ascending."""
     near = 1 if u >= 0.5 else -1
     return ((step + 1) >> 1) * (near if step & 1 else -near)
 
 
 @njit(cache=True)
-def _block_rest(P, q, cell, u, child_order, frame, B, path, next_child, x, o, k, partial):
-    """After the window (metrics.window_walk): the level-0 cells of the 5^d block outside
-    it, axis k and those below it, as the OSL's visit_block_rest: each axis' steps
-    (_block_offset) in order, an axis left once the gaps so far reach F_n (partial: those
-    of the axes above k)."""
+def _block(P, q, cell, u, inner, steps, child_order, frame, B, path, next_child, x, o, k,
+           partial):
+    """The level-0 cells of the block of `steps` offsets per axis (_block_offset) around
+    the query's cell but its inner `inner`^d (visited already: the own cell, inner 1, or
+    the 3^d window, inner 3), axis k and those below it, as the OSL's visit_block: each
+    axis' steps in order, an axis left once the gaps so far reach F_n (partial: those of
+    the axes above k)."""
     best = B[0]
-    for step in range(5):
+    for step in range(steps):
         o[k] = _block_offset(step, u[k])
         x[k] = cell[k] + o[k]
         value = metrics.add_axis(P, partial, metrics.axis_gap(u[k], o[k], 1.0))
         if value >= best[P.n - 1]:
             return  # the later offsets of this axis are no nearer
         if k > 0:
-            _block_rest(P, q, cell, u, child_order, frame, B, path, next_child, x, o, k - 1,
-                        value)
+            _block(P, q, cell, u, inner, steps, child_order, frame, B, path, next_child, x, o,
+                   k - 1, value)
             continue
-        far = False
+        outside = False
         for i in range(P.d):
-            far = far or abs(o[i]) == 2
-        if far:
+            outside = outside or 2 * abs(o[i]) >= inner
+        if outside:
             _visit_cell(P, q, x, 0, child_order, frame, B, path, next_child)
 
 
@@ -450,8 +456,8 @@ def _ring(P, q, cell, r, inner_visited, child_order, frame, B, path, next_child,
     happens on its positive side (box_value sums in the same order, and F_n only shrinks,
     so this skips only cells whose boxes are no nearer than F_n, as the OSL's
     next_ring_cell does). inner_visited: the query's leaf is level 0, so its radius-2
-    neighborhood (without the corners) was visited already (not by the window or star
-    walks, which visit no neighborhood)."""
+    neighborhood (without the corners) was visited already (not by the window walk,
+    which visits no neighborhood)."""
     d = P.d
     best = B[0]
     partial = np.zeros(MAX_D + 1)  # partial[k]: value of the gaps on axes k..d-1

@@ -59,8 +59,8 @@ def _cases() -> list:
             if k == len(menus) - 1:  # octaves: Lacunarity 2 keeps them near the integers
                 values.update({"Detail": 2.5, "Roughness": 0.6, "Lacunarity": 2.0})
             cases.append({"menus": dict(dimensions=dims, **menu), "values": values})
-    # Minkowski at Exponent 0.5 (the default): a square root per axis, and in 3D and 4D
-    # the rings alone enumerate the cells (generator/metrics.py: star_walk)
+    # Minkowski at Exponent 0.5 (the default): a square root per axis, and one block
+    # enumerates the cells (generator/metrics.py: star_walk)
     for d in (2, 3, 4):
         cases.append({"menus": dict(dimensions=f"{d}D", feature="F2", distance="MINKOWSKI"),
                       "values": {"Scale": SCALE, "Seed": 40 + d, "Exponent": 0.5}})

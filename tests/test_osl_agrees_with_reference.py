@@ -89,13 +89,15 @@ def combinations() -> list:
         combos.append({"Dimensions": dim, "Feature": feature, "Metric": (dim + feature + 1) % 4,
                        "Grid": (dim + feature + 1) % 2, "Exponent": 1.5,
                        "Hash": vocab.HASH.code("PERMUTATION"), "Seed": dim + feature})
-    # Minkowski below 1 on the uniform grid in 3D and 4D: the rings alone enumerate the cells
-    # (generator/metrics.py: star_walk), also with every point on its cell's centre (ties)
-    for dim, feature in itertools.product((3, 4), (0, 3)):
+    # Minkowski below 1 on the uniform grid, 2D-4D: one block out to the ring limit, axis
+    # by axis (generator/metrics.py: star_walk), also with every point on its cell's centre
+    # (ties)
+    for dim, feature in itertools.product((2, 3, 4), (0, 3)):
         combos.append({"Dimensions": dim, "Feature": feature, "Metric": 3, "Exponent": 0.5,
                        "Grid": 0, "Seed": dim + feature})
-    combos.append({"Dimensions": 3, "Feature": 1, "Metric": 3, "Exponent": 0.6, "Grid": 0,
-                   "Randomness": 0.0})
+    for dim in (2, 3):
+        combos.append({"Dimensions": dim, "Feature": 1, "Metric": 3, "Exponent": 0.6,
+                       "Grid": 0, "Randomness": 0.0})
     # Manhattan on the uniform grid visits the 3^d window in a fixed order, own cell first
     # (generator/metrics.py: window_walk): every point on its cell's centre, where the
     # order decides the ties

@@ -38,6 +38,9 @@ MUTANTS = {
     "block offsets": ("((step_x & 1) ? near_x : -near_x)", "((step_x & 1) ? near_x : near_x)"),
     "window exit": ("<= chebychev_bound(settings, 1.0 + query.margin))",
                     "<= chebychev_bound(settings, 2.0 + query.margin))"),
+    # Minkowski p < 1's block (metrics.star_walk) cut to the 3^d window, Blender's extent
+    "star block extent": ("visit_block_2d(settings, query, walk, 1, 2 * settings.ring_limit + 1,",
+                          "visit_block_2d(settings, query, walk, 1, 3,"),
     # the query's region: which row of the per-region order it reads
     "region row": ("query.row = (rank_code * 4 + query.flip_x + 2 * query.flip_y)",
                    "query.row = (rank_code * 4 + query.flip_y + 2 * query.flip_x)"),
@@ -70,7 +73,7 @@ COMBINATIONS = ([{"Dimensions": 2, "Feature": f, "Grid": g} for f in range(8) fo
                 + [{"Dimensions": 2, "Feature": f, "Traversal": 1} for f in (0, 3)]
                 # Manhattan F3, F4: points the rings find (not under Euclidean in 2D)
                 + [{"Dimensions": 2, "Feature": f, "Metric": 1, "Grid": g} for f in (2, 3) for g in (0, 1)]
-                # Minkowski 0.5, whose star-shaped ball sends most queries into the rings
+                # Minkowski 0.5, whose star-shaped ball the block follows (metrics.star_walk)
                 + [{"Dimensions": 2, "Feature": f, "Metric": 3, "Exponent": 0.5} for f in (0, 3)]
                 + [{"Dimensions": 2, "Feature": f, "Detail": 2.5} for f in (0, 6)]
                 + [{"Dimensions": 2, "Feature": 5, "Grid": 1, "MaxDepth": 3,
