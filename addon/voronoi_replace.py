@@ -401,27 +401,26 @@ def _miss_note(node) -> str:
 
 
 # How much longer Cellular Noise renders than Blender's Voronoi where its exact search
-# computes more cells than Blender's 3^d window: measured by `make bench`'s harness on
-# 33e075c (bpy 5.3, Cycles CPU OSL, 512^2, 4 spp, one node, net CPU time, median of 3
-# rounds side by side in one process; this host's readings drift by +-50 %). Minkowski at
-# Exponent 0.5 (both nodes take a square root there): 2D F1 2.9x, F2 2.6x; 3D F1 3.6x,
-# F2 4.6x, Smooth F1 1.4x; 4D F1 7.6x, F2 10.1x. Just above 0.5, where both take pow: 3D
-# F1 1.1x at 0.55, 0.7x at 0.75. Manhattan (and Minkowski 1): 2D F1 1.9x, F2 1.6x; 3D
-# F1 2.1x, F2 2.2x; 4D F1 2.4x, F2 3.8x; Smooth F1 in 3D 0.9x. Minkowski 1.5: faster than
-# Blender's (0.4x).
-SLOWER_AT_HALF = {2: "about 3×", 3: "about 4-5×", 4: "about 8-10×"}
-SMOOTH_SLOWER_AT_HALF = {3: "about 1.4×"}
+# computes more cells than Blender's 3^d window: measured by `make bench`'s harness (bpy
+# 5.3, Cycles CPU OSL, 512^2, 4 spp, net CPU time, least of 5 rounds side by side in one
+# process; this host's readings drift by +-50 %). Minkowski at Exponent 0.5 (both nodes
+# take a square root there), on d6969c4: 2D F1 1.8x, F2 2.0x; 3D F1 2.1x, F2 2.6x; 4D
+# F1 3.1x, F2 4.1x; Smooth F1 1.1x, 0.75x, 0.65x (nothing to say). On 33e075c, just above
+# 0.5, where both take pow: 3D F1 1.1x at 0.55, 0.7x at 0.75; Manhattan (and Minkowski
+# 1): 2D F1 1.9x, F2 1.6x; 3D F1 2.1x, F2 2.2x; 4D F1 2.4x, F2 3.8x; Smooth F1 in 3D 0.9x.
+# Minkowski 1.5: faster than Blender's (0.4x).
+SLOWER_AT_HALF = {2: "about 2×", 3: "about 2-2.5×", 4: "about 3-4×"}
 SLOWER_MANHATTAN = {2: "about 2×", 3: "about 2×", 4: "about 2.5-4×"}
 
 
 def _slowdown(dimensions: int, feature: str, distance: str, exponent: float, exponent_linked: bool) -> str:
-    smooth = feature == "SMOOTH_F1"
+    if feature == "SMOOTH_F1":  # about as fast as Blender's, or faster
+        return ""
     if distance == "MANHATTAN" or (distance == "MINKOWSKI" and exponent == 1.0 and not exponent_linked):
-        return "" if smooth else SLOWER_MANHATTAN[dimensions]
+        return SLOWER_MANHATTAN[dimensions]
     if distance != "MINKOWSKI":
         return ""
-    at_half = (SMOOTH_SLOWER_AT_HALF.get(dimensions, "about 1.5× (measured in 3D)") if smooth
-               else SLOWER_AT_HALF[dimensions])
+    at_half = SLOWER_AT_HALF[dimensions]
     if exponent_linked:
         return f"up to {at_half}"
     return at_half if exponent <= EXPONENT_RANGE[0] else ""
@@ -442,8 +441,6 @@ def _speed_note(node) -> str:
         label, measured = f"{label} with a linked Exponent", f"at Exponent 0.5; {measured}"
     elif node.distance == "MINKOWSKI":
         label += f" at Exponent {max(exponent, EXPONENT_RANGE[0]):g}"
-    if node.feature == "SMOOTH_F1":
-        label = f"Smooth F1 with {label}"
     return (f"Cellular Noise renders {dimensions}D {label} {factor} slower than Blender's Voronoi "
             f"({measured}): its search is exact, also beyond Blender's "
             f"{WINDOWS[dimensions]} window")

@@ -129,7 +129,7 @@ def test_values_used_differently_are_reported(facts):
     # as the first sentence says), but ours runs at 0.5, slower (tests/test_replace_voronoi_reports.py)
     assert r["changes"] == [
         "'Voronoi Texture': Exponent 0.25 is used as 0.5 by Cellular Noise (Voronoi uses 0.25)",
-        "'Voronoi Texture': Cellular Noise renders 3D Minkowski at Exponent 0.5 about 4-5× slower than "
+        "'Voronoi Texture': Cellular Noise renders 3D Minkowski at Exponent 0.5 about 2-2.5× slower than "
         "Blender's Voronoi (measured on the CPU in Blender 5.3): its search is exact, also beyond "
         "Blender's 3×3×3 window",
         "'Voronoi Texture.001': Lacunarity is linked: Cellular Noise clamps its values to 0..1000, "

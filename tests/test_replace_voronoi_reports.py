@@ -82,7 +82,7 @@ def test_minkowski_says_where_and_how_much_slower(facts):
     assert f"at about {percent(facts['shares']['minkowski_f1'])} of shading points" in miss
     assert "Cellular Noise finds the exact one" in miss
     slow = _one(changes, "'minkowski_f1': Cellular Noise renders 3D Minkowski at Exponent 0.5 ")
-    assert "about 4-5× slower than Blender's Voronoi" in slow
+    assert "about 2-2.5× slower than Blender's Voronoi" in slow
 
 
 def test_manhattan_f2_says_where_and_how_much_slower(facts):
@@ -103,14 +103,14 @@ def test_randomness_dimensions_and_octaves_are_in_the_share(facts):
             f"{percent(1 - (1 - share) ** 3)} of shading points over its 3 octaves") in octaves
     four_d = facts["changes"]["minkowski_4d_f2"]
     assert "only the 3×3×3×3 cells" in _one(four_d, "'minkowski_4d_f2': Blender's")
-    assert "about 8-10×" in _one(four_d, "'minkowski_4d_f2': Cellular Noise renders 4D")
+    assert "about 3-4×" in _one(four_d, "'minkowski_4d_f2': Cellular Noise renders 4D")
 
 
 def test_a_linked_exponent_is_taken_at_its_worst(facts):
     changes = facts["changes"]["linked_exponent"]
     assert "(taking the linked Exponent as 0.5)" in _one(changes, "'linked_exponent': Blender's")
     slow = _one(changes, "'linked_exponent': Cellular Noise renders 3D Minkowski ")
-    assert "with a linked Exponent up to about 4-5× slower than Blender's Voronoi (at Exponent 0.5;" in slow
+    assert "with a linked Exponent up to about 2-2.5× slower than Blender's Voronoi (at Exponent 0.5;" in slow
 
 
 @pytest.mark.parametrize("name", ["minkowski_2", "chebychev_f2", "euclidean_f1", "distance_to_edge"])
