@@ -53,7 +53,8 @@ BLENDER_EDGE_SEPARATION = 1e-4
 ADAPTIVE = vocab.GRID.code("ADAPTIVE")
 WORLEY = vocab.TRAVERSAL.code("WORLEY")
 
-# The search context (ctx, int64) and accumulators (acc, float64) of one query, indices:
+# The search context (ctx, int64) and accumulators (acc, float64) of one query, indices
+# (MODE: 0 the n nearest, 1 a fixed-radius pass, 2 the nearest but p1):
 MODE, PHASE, FEATURE, QUERY_LEVEL, QUERY_LEAF, P1_LEVEL, P1_CELL, ONCE = 0, 1, 2, 3, 4, 8, 9, 13
 CTX_SIZE = 14
 # F1 distance (Smooth F1) or d1 (Distance to Edge), smoothness s, E, p1's point, then the
@@ -91,10 +92,11 @@ def sanitize(s) -> "Settings":
 
 
 def n_searched(feature: int) -> int:
-    """How many nearest points the first pass finds."""
-    if feature == SMOOTH_F1:
+    """How many nearest points the first pass finds: p1 alone for the second-pass features
+    (N-Sphere Radius's second pass: the one point nearest p1 but p1)."""
+    if feature in (SMOOTH_F1, DISTANCE_TO_EDGE, N_SPHERE_RADIUS):
         return 1
-    if feature in (F2_MINUS_F1, DISTANCE_TO_EDGE, N_SPHERE_RADIUS):
+    if feature == F2_MINUS_F1:
         return 2
     return feature + 1
 
@@ -226,7 +228,13 @@ def _candidate(P, q, x, level, B):
     best, best_cells, best_levels, visits, ctx, acc = B
     visits[0] += 1
     value = point_value(P, q, x, level)
-    if ctx[MODE] == 0:
+    if ctx[MODE] == 2 and level == ctx[P1_LEVEL]:  # N-Sphere Radius's second query: not p1
+        same = True
+        for k in range(P.d):
+            same = same and x[k] == ctx[P1_CELL + k]
+        if same:
+            return
+    if ctx[MODE] != 1:
         insert(best, best_cells, best_levels, value, x, level, P.d)
     else:
         _radius_visit(P, q, x, level, value, B)
@@ -552,15 +560,15 @@ def _features_all(P, qs, worley, exact, T, feature, smoothness, separation, once
         radius[i] = 0.0
         if feature == N_SPHERE_RADIUS:
             # the nearest point to p1 other than p1: a second query centred at p1
-            B2 = (np.full(P.n, np.inf), np.zeros((P.n, d), np.int64),
-                  np.full(P.n, -1, np.int64), counter, np.zeros(CTX_SIZE, np.int64),
-                  np.zeros(ACC_SIZE))
-            _search_one(P, p1[:d].copy(), worley, exact, T, B2, S)
-            same = B2[2][0] == level1
+            ctx2 = np.zeros(CTX_SIZE, np.int64)
+            ctx2[MODE] = 2
+            ctx2[P1_LEVEL] = level1
             for k in range(d):
-                same = same and B2[1][0, k] == x[k]
-            slot = 1 if same else 0
-            radius[i] = np.sqrt(B2[0][slot]) / 2.0
+                ctx2[P1_CELL + k] = x[k]
+            B2 = (np.full(P.n, np.inf), np.zeros((P.n, d), np.int64),
+                  np.full(P.n, -1, np.int64), counter, ctx2, np.zeros(ACC_SIZE))
+            _search_one(P, p1[:d].copy(), worley, exact, T, B2, S)
+            radius[i] = np.sqrt(B2[0][0]) / 2.0
             distance[i] = 0.0
         elif feature == DISTANCE_TO_EDGE:
             d1 = np.sqrt(first)

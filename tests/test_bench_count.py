@@ -80,16 +80,20 @@ def test_read_dump_takes_the_summary_by_event(tmp_path):
 def test_every_case_is_one_configuration_beside_blenders_with_its_metric():
     """Counts are kept by configuration name: two configurations of one name (a metric
     row listed twice with different node counts) gave one another's counts."""
-    configs = K.case_configs(K.CASES + K.METRIC_CASES, 4, 1)
+    cases = K.CASES + K.METRIC_CASES + K.FEATURE_CASES
+    configs = K.case_configs(cases, 4, 1)
     names = [c["name"] for c in configs]
     assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
     ours = [c for c in configs if c["kind"] == "cellular"]
-    assert len(ours) == len(K.CASES + K.METRIC_CASES)
+    assert len(ours) == len(cases)
     by_name = {c["name"]: c for c in configs}
     for cfg in ours:
         peer = by_name[C.blender_counterpart(cfg)]
-        assert (peer["metric"], peer["exponent"], peer["dims"]) == (
-            cfg["metric"], cfg["exponent"], cfg["dims"])
+        assert (peer["metric"], peer["exponent"], peer["dims"], peer["feature"]) == (
+            cfg["metric"], cfg["exponent"], cfg["dims"], cfg["feature"])
+        # netted of the empty shader with its node count (--features' rows have one node)
+        assert C.empty_name("osl", cfg["nodes"]) in by_name
+    assert {c["nodes"] for c in ours if c["feature"] >= 5} == {1}
 
 
 def test_a_variant_is_counted_beside_ours_against_the_same_blender_row(tmp_path):
@@ -112,3 +116,18 @@ def test_a_variant_is_counted_beside_ours_against_the_same_blender_row(tmp_path)
     assert rows[OURS]["vs_blender"]["Ir"] == 200 / 400
     table = K.ratio_table(list(rows.values()))
     assert "| 2D F1 [proto] | 0.25 |" in table and "| 2D F1 | 0.50 |" in table
+
+
+def test_the_other_features_rows_are_netted_of_their_empty_shader_and_named():
+    """--features: Distance to Edge (one node) against the one-node empty shader, its
+    ratio row named by the feature (the table once read F1-F4 only)."""
+    case = next(c for c in K.FEATURE_CASES if c[:2] == (2, 6))
+    configs = K.case_configs([case], 4, 1)
+    ours, blender = C.cellular_name(2, 6), C.blender_name(2, 6)
+    totals = {C.empty_name("osl", 1): 1000, ours: 3000, blender: 2000}
+    assert {c["name"] for c in configs} == set(totals)
+    counts = {name: {render: {e: totals[name] for e in K.EVENTS}
+                     for render in (K.MEASURED, K.REPEAT)} for name in totals}
+    rows = {r["name"]: r for r in K.rows(configs, counts, 10)}
+    assert rows[ours]["per_query"]["Ir"] == 200 and rows[ours]["vs_blender"]["Ir"] == 2.0
+    assert "| 2D Distance to Edge | 2.00 |" in K.ratio_table(list(rows.values()))

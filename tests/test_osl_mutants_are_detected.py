@@ -54,8 +54,7 @@ MUTANTS = {
     # octaves: the fractional last octave taken whole
     "fractional octave": ("float remainder = detail - floor(detail);", "float remainder = 1.0;"),
     # N-Sphere Radius: p1 itself taken as its own nearest point
-    "n-sphere point": ("radius = sqrt(is_p1 ? nearest.value_1 : nearest.value_0)",
-                       "radius = sqrt(is_p1 ? nearest.value_0 : nearest.value_1)"),
+    "n-sphere point": ("return;  // N-Sphere Radius: p1 itself", ";  // N-Sphere Radius: p1 itself"),
 }
 MUTANTS.update({
     # the Noise density read at the cell's corner, not its centre

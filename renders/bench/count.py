@@ -1,6 +1,6 @@
 """`make bench-count` (issue 23): what a query costs, counted instead of timed.
 
-    .venv/bin/python -m renders.bench.count [--quick] [--only TEXT] [--json]
+    .venv/bin/python -m renders.bench.count [--quick] [--only TEXT] [--metrics] [--features] [--json]
                                             [--resolution N] [--samples N] [--nodes N] [--nodes-4d N]
                                             [--variant LABEL=FILE ...]
 
@@ -53,6 +53,8 @@ CASES = tuple((d, f, "EUCLIDEAN", None)
 QUICK_CASES = ((2, 0, "EUCLIDEAN", None), (3, 0, "EUCLIDEAN", None))
 METRIC_CASES = tuple((d, 0, metric, exponent) for d in C.METRIC_DIMS
                      for metric, exponent in C.METRIC_CASES)
+# --features: Blender's other features of make bench's table (its node count, 1)
+FEATURE_CASES = tuple((d, f, "EUCLIDEAN", None) for d in (2, 3) for f in (5, 6, 7))
 # The speed table's graph (make bench's node counts: 4, and 1 in 4D). Shading is cheap
 # next to bpy's start and each JIT, even under callgrind: 64² pixels x 1 sample.
 WORKLOADS = {"full": dict(resolution=64, samples=1, nodes=BENCH_WORKLOADS["full"]["nodes"],
@@ -95,11 +97,13 @@ def case_configs(cases, nodes: int, nodes_4d: int, only: list[str] = (),
     """The speed table's configurations of `cases` (ours and Blender's Voronoi under
     OSL), selected like make bench's --only, after the empty shader they are netted of;
     after each of ours, a copy per variant (label -> OSL file) counted in the same process."""
-    wanted = {C.empty_name("osl", nodes_4d if case[0] == 4 else nodes) for case in cases}
+    wanted = set()
     for d, f, metric, exponent in cases:
         wanted |= {C.cellular_name(d, f, metric=metric, exponent=exponent),
                    C.blender_name(d, f, metric=metric, exponent=exponent)}
     every = C.noise_configs(nodes, nodes_4d)
+    # the empty shader of each case's node count (the other features' rows have fewer)
+    wanted |= {C.empty_name("osl", c["nodes"]) for c in every if c["name"] in wanted}
     out = C.with_variants([c for c in select(every, list(only)) if c["name"] in wanted],
                           variants or {})
     assert len({c["name"] for c in out}) == len(out), "counts are kept by name: one each"
@@ -193,7 +197,7 @@ def counts_table(table_rows: list[dict]) -> str:
 
 def ratio_table(table_rows: list[dict]) -> str:
     header = ["Ours ÷ Blender's Voronoi (OSL)"] + list(EVENTS)
-    body = [[f"{r['dims']}D {C.FEATURES[r['feature']]}{C.metric_label(r['metric'], r['exponent'])}"
+    body = [[f"{r['dims']}D {C.feature_label(r['feature'])}{C.metric_label(r['metric'], r['exponent'])}"
              + (f" {r['variant']}" if r.get("variant") else "")]
             + [_fmt(r["vs_blender"][e]) for e in EVENTS]
             for r in table_rows if r.get("vs_blender")]
@@ -245,6 +249,8 @@ def parse_args(argv=None):
         ap.add_argument("--" + key.replace("_", "-"), type=int, dest=key)
     ap.add_argument("--metrics", action="store_true", help="also F1 under the other metrics "
                     "of Blender's Voronoi, 2D-4D (renders/bench/configs.py: METRIC_CASES)")
+    ap.add_argument("--features", action="store_true", help="also Smooth F1, Distance to "
+                    "Edge and N-Sphere Radius in 2D and 3D (make bench's rows, one node)")
     ap.add_argument("--json", action="store_true", help="print JSON (every render's counts) "
                     "instead of markdown")
     ap.add_argument("--variant", action="append", default=[], metavar="LABEL=FILE",
@@ -259,7 +265,8 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     spec = dict(WORKLOADS["quick" if args.quick else "full"])
     spec.update({k: getattr(args, k) for k in spec if getattr(args, k) is not None})
-    cases = (QUICK_CASES if args.quick else CASES) + (METRIC_CASES if args.metrics else ())
+    cases = ((QUICK_CASES if args.quick else CASES) + (METRIC_CASES if args.metrics else ())
+             + (FEATURE_CASES if args.features else ()))
     if not case_configs(cases, spec["nodes"], spec["nodes_4d"], args.only)[1:]:
         print(f"error: no noise configuration of the {len(cases)} cases matches --only "
               f"{args.only}", file=sys.stderr)
