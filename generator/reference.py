@@ -405,15 +405,17 @@ def _search_one(P, q, worley, exact, T, B, S):
     for k in range(d):
         cell[k] = np.int64(np.floor(q[k]))
         m0 = min(m0, min(q[k] - cell[k], 1.0 - (q[k] - cell[k])))
+    # (_block's int arguments typed alike at both calls: numba's cache of a recursive
+    # function compiled for two signatures crashed when loaded)
     if star:  # every cell out to the ring limit whose box is nearer than F_n, axis by axis
-        _block(P, q, cell, u, np.int64(1), np.int64(2 * P.ring_limit + 1), identity_order, identity_frame, B,
-               path, next_child, x, offset, d - 1, 0.0)
+        _block(P, q, cell, u, np.int64(1), np.int64(2 * P.ring_limit + 1), identity_order,
+               identity_frame, B, path, next_child, x, offset, d - 1, 0.0)
         return
     if window:  # the rest of the 5^d block, then the rings from ring 3
         if best[P.n - 1] <= metrics.from_chebychev(P, 1.0 + m0):
             return
-        _block(P, q, cell, u, np.int64(3), np.int64(5), identity_order, identity_frame, B, path, next_child, x,
-               offset, d - 1, 0.0)
+        _block(P, q, cell, u, np.int64(3), np.int64(5), identity_order, identity_frame, B,
+               path, next_child, x, offset, d - 1, 0.0)
     for r in range(3 if window else 0, P.ring_limit + 1):
         if r >= 1 and best[P.n - 1] <= metrics.from_chebychev(P, r - 1 + m0):
             return
