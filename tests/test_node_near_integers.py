@@ -64,6 +64,10 @@ def _cases() -> list:
     for d in (2, 3, 4):
         cases.append({"menus": dict(dimensions=f"{d}D", feature="F2", distance="MINKOWSKI"),
                       "values": {"Scale": SCALE, "Seed": 40 + d, "Exponent": 0.5}})
+    # Distance to Edge: p1 from an F1 pass, then the shrinking-bound pass
+    for d in (2, 3, 4):
+        cases.append({"menus": dict(dimensions=f"{d}D", feature="DISTANCE_TO_EDGE"),
+                      "values": {"Scale": SCALE, "Seed": 50 + d}})
     return cases
 
 
